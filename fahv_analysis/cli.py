@@ -1,0 +1,261 @@
+"""The ``fahv`` command.
+
+Conventions shared by every sub-command:
+
+- ``--params FILE``: a parameter set (TOML, see ``fahv_analysis/params``); default the
+  shipped ``parker2007-representative``.
+- ``--out DIR``: where results are written; default ``reports/out/<command>``.
+- ``--json``: print the result as JSON instead of text (commands that print results).
+- Exit code 0 on success; on failure a one-line reason on stderr and a non-zero code
+  (1: the analysis ran but its answer is negative, e.g. a point does not trim;
+  2: bad input or an error).
+
+Units: ft, slug, s, lbf, rad (SPEC 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .io import default_out_dir, ensure_dir, to_jsonable, write_csv, write_json
+from .params import ParameterFileError, ParameterSet, load_parameters
+
+
+class CommandFailed(Exception):
+    """The command ran but its result is a failure (exit code 1)."""
+
+
+def _common(parser: argparse.ArgumentParser, *, out: bool = True, json_flag: bool = False) -> None:
+    parser.add_argument(
+        "--params",
+        metavar="FILE",
+        type=Path,
+        default=None,
+        help="parameter set (TOML with per-value provenance); default: the shipped "
+        "parker2007-representative set",
+    )
+    if out:
+        parser.add_argument(
+            "--out",
+            metavar="DIR",
+            type=Path,
+            default=None,
+            help="output directory (default: reports/out/<command>)",
+        )
+    if json_flag:
+        parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _grid(text: str) -> tuple[int, int]:
+    try:
+        a, b = text.lower().split("x")
+        nV, nh = int(a), int(b)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(
+            f"grid must look like 40x40 (V x h), got {text!r}"
+        ) from exc
+    if nV < 2 or nh < 2:
+        raise argparse.ArgumentTypeError(f"grid needs at least 2x2 points, got {text!r}")
+    return nV, nh
+
+
+def _load(args: argparse.Namespace) -> ParameterSet:
+    return load_parameters(args.params)
+
+
+def _out(args: argparse.Namespace, command: str) -> Path:
+    return ensure_dir(args.out if args.out is not None else default_out_dir(command))
+
+
+# ---------------------------------------------------------------------------------------
+# trim
+# ---------------------------------------------------------------------------------------
+
+
+def cmd_trim(args: argparse.Namespace) -> int:
+    from .trim import trim_level_flight
+
+    params = _load(args)
+    res = trim_level_flight(args.V, args.h, args.gamma, params)
+    if args.json:
+        print(json.dumps(to_jsonable(res.as_dict()), indent=2))
+    else:
+        print(
+            f"trim at V = {res.V:g} ft/s, h = {res.h:g} ft, gamma = {res.gamma:g} rad "
+            f"(qbar = {res.qbar:.1f} psf, Mach = {res.mach:.3f})"
+        )
+        print(f"  alpha    = {res.alpha:.10f} rad")
+        print(f"  phi      = {res.phi:.10f}")
+        print(f"  delta_e  = {res.delta_e:.10f} rad")
+        print(f"  delta_c  = {res.delta_c:.10f} rad")
+        print("  eta      = [" + ", ".join(f"{v:.10g}" for v in res.eta) + "]")
+        print(
+            f"  residual = {res.residual_norm:.3e} (scaled, max-norm), "
+            f"{res.iterations} Newton iterations"
+        )
+        for name, a in res.authority.items():
+            print(
+                f"  authority {name:8s}: {a['up_percent']:6.1f} % up, "
+                f"{a['down_percent']:6.1f} % down (of the Table-3 range)"
+            )
+        print("  status   = " + ("trimmable" if res.ok else f"NOT trimmable: {res.reason}"))
+    if not res.ok:
+        raise CommandFailed(f"not trimmable: {res.reason}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
+# envelope
+# ---------------------------------------------------------------------------------------
+
+
+def envelope_rows(result) -> list[dict[str, Any]]:
+    """CSV rows of an :class:`~fahv_analysis.trim.EnvelopeResult`."""
+    rows = []
+    for pt in result.points:
+        rows.append(
+            {
+                "V_ftps": pt.V,
+                "h_ft": pt.h,
+                "gamma_rad": pt.gamma,
+                "trimmable": pt.ok,
+                "converged": pt.converged,
+                "violation": pt.violation,
+                "reason": pt.reason,
+                "alpha_rad": pt.alpha,
+                "phi": pt.phi,
+                "delta_e_rad": pt.delta_e,
+                "delta_c_rad": pt.delta_c,
+                "eta1": pt.eta[0],
+                "eta2": pt.eta[1],
+                "eta3": pt.eta[2],
+                "qbar_psf": pt.qbar,
+                "mach": pt.mach,
+                "residual_scaled": pt.residual_norm,
+                "newton_iterations": pt.iterations,
+                "phi_authority_percent": pt.authority["phi"]["min_percent"],
+                "delta_e_authority_percent": pt.authority["delta_e"]["min_percent"],
+            }
+        )
+    return rows
+
+
+def cmd_envelope(args: argparse.Namespace) -> int:
+    from .figures import save_figure
+    from .figures.envelope import envelope_figure
+    from .trim import envelope_grid, trim_envelope
+
+    params = _load(args)
+    out = _out(args, "envelope")
+    nV, nh = args.grid
+    V, h = envelope_grid(params, nV, nh)
+    result = trim_envelope(V, h, params, args.gamma)
+    rows = envelope_rows(result)
+    csv_path = write_csv(rows, out / "envelope.csv")
+    fig = envelope_figure(result, f"Trim envelope, {params.name}, gamma = {args.gamma:g} rad")
+    figs = save_figure(fig, out / "envelope", ("png", "svg"))
+    n_ok = int(result.ok.sum())
+    summary = {
+        "grid": [nV, nh],
+        "points": len(rows),
+        "trimmable": n_ok,
+        "not_trimmable": len(rows) - n_ok,
+        "by_violation": _count([pt.violation or "trimmable" for pt in result.points]),
+        "max_residual_trimmable": max(
+            (pt.residual_norm for pt in result.points if pt.ok), default=float("nan")
+        ),
+        "files": [str(csv_path)] + [str(f) for f in figs],
+    }
+    write_json(summary, out / "envelope_summary.json")
+    if args.json:
+        print(json.dumps(to_jsonable(summary), indent=2))
+    else:
+        print(f"trim envelope {nV} x {nh} over Table 1: {n_ok} of {len(rows)} points trimmable")
+        for k, v in summary["by_violation"].items():
+            print(f"  {k:16s} {v}")
+        print("wrote " + ", ".join(summary["files"]))
+    return 0
+
+
+def _count(items: Sequence[str]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for it in items:
+        out[it] = out.get(it, 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
+# ---------------------------------------------------------------------------------------
+# parser
+# ---------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``fahv`` (all sub-commands)."""
+    parser = argparse.ArgumentParser(
+        prog="fahv",
+        description="Analysis and verification of the FAHV robust adaptive DSC controller "
+        "(units: ft, slug, s, lbf, rad).",
+    )
+    parser.add_argument("--version", action="version", version=f"fahv-analysis {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser(
+        "trim",
+        help="trim the vehicle at one flight condition",
+        description="Trim the CFM in level (or constant-gamma) flight: solve for "
+        "alpha [rad], phi [-], delta_e [rad] (delta_c = k_ec0 delta_e) and the "
+        "flexible displacements eta with eta' = 0.",
+    )
+    p.add_argument("--V", type=float, required=True, help="speed [ft/s]")
+    p.add_argument("--h", type=float, required=True, help="altitude [ft]")
+    p.add_argument("--gamma", type=float, default=0.0, help="flight-path angle [rad] (default 0)")
+    _common(p, out=False, json_flag=True)
+    p.set_defaults(func=cmd_trim)
+
+    p = sub.add_parser(
+        "envelope",
+        help="trim over the flight envelope of Table 1",
+        description="Trim a V x h grid over Table 1 (V in ft/s, h in ft) and write "
+        "the trimmable-envelope table (CSV) and map (PNG, SVG) with the reason for "
+        "every non-trimmable point.",
+    )
+    p.add_argument(
+        "--grid",
+        type=_grid,
+        default=(40, 40),
+        metavar="NVxNH",
+        help="grid size, V points x h points (default 40x40)",
+    )
+    p.add_argument("--gamma", type=float, default=0.0, help="flight-path angle [rad] (default 0)")
+    _common(p, json_flag=True)
+    p.set_defaults(func=cmd_envelope)
+
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``fahv`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except CommandFailed as exc:
+        print(f"fahv {args.command}: {exc}", file=sys.stderr)
+        return 1
+    except (ParameterFileError, ValueError, FileNotFoundError, OSError, RuntimeError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"fahv {args.command}: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"fahv {args.command}: interrupted (finished results are kept)", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
