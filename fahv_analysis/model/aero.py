@@ -29,15 +29,15 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from ..kernel import kernel
 from ..params import ParameterSet
 from . import vector as pv
 from .atmosphere import flight_condition
 from .batch import broadcast_rows
 
 
-@njit(cache=True)
+@kernel
 def thrust_coefficients(alpha, tau1, minv2, p):
     """``(C_Tphi, C_T)`` [ft^2/ft] at angle of attack ``alpha`` [rad], forebody angle
     ``tau1`` [rad] and inverse squared Mach number ``minv2`` (SPEC 3.2)."""
@@ -64,7 +64,7 @@ def thrust_coefficients(alpha, tau1, minv2, p):
     return ctphi, ct
 
 
-@njit(cache=True)
+@kernel
 def aero_coefficients(alpha, delta_e, delta_c, tau1, tau2, p):
     """``(C_L, C_D, C_M)`` [-] (SPEC 3.2; paper (8) with erratum E5 fixed)."""
     at = alpha + tau1
@@ -100,7 +100,7 @@ def aero_coefficients(alpha, delta_e, delta_c, tau1, tau2, p):
     return cl, cd, cm
 
 
-@njit(cache=True)
+@kernel
 def modal_force_coefficient(i, alpha, delta_e, delta_c, tau1, tau2, p):
     """Generalized-force coefficient ``C_Ni`` of mode ``i`` (0, 1, 2)."""
     return (
@@ -113,7 +113,7 @@ def modal_force_coefficient(i, alpha, delta_e, delta_c, tau1, tau2, p):
     )
 
 
-@njit(cache=True)
+@kernel
 def forces_and_moments_kernel(V, h, alpha, eta1, eta2, eta3, phi, delta_e, p):
     """Forces and moments of (7) for one state.
 
@@ -152,7 +152,7 @@ def forces_and_moments_kernel(V, h, alpha, eta1, eta2, eta3, phi, delta_e, p):
     return thrust, drag, lift, moment, n1, n2, n3, qbar, mach
 
 
-@njit(cache=True)
+@kernel
 def _forces_rows(X, U, p, out):
     for i in range(X.shape[0]):
         x = X[i]

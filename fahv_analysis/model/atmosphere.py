@@ -15,19 +15,19 @@ below them broadcast over arrays.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..kernel import kernel
 from ..params import ParameterSet
 from . import vector as pv
 
 
-@njit(cache=True)
+@kernel
 def density(h, p):
     """Air density ``rho0 exp(-(h - h0)/hs)`` [slug/ft^3] at altitude ``h`` [ft]."""
     return p[pv.RHO0] * np.exp(-(h - p[pv.H0]) / p[pv.HS])
 
 
-@njit(cache=True)
+@kernel
 def temperature(h, p):
     """Static temperature [degR] of the 1976 standard atmosphere at ``h`` [ft].
 
@@ -41,13 +41,13 @@ def temperature(h, p):
     return p[pv.LAYER_TEMP + i] + p[pv.LAYER_LAPSE + i] * (h - p[pv.LAYER_BASE + i])
 
 
-@njit(cache=True)
+@kernel
 def speed_of_sound(h, p):
     """Speed of sound ``sqrt(gamma_air R_air T(h))`` [ft/s]."""
     return np.sqrt(p[pv.GAMMA_AIR] * p[pv.R_AIR] * temperature(h, p))
 
 
-@njit(cache=True)
+@kernel
 def flight_condition(V, h, p):
     """Dynamic pressure [psf] and Mach number [-] at speed ``V`` [ft/s], altitude ``h``."""
     qbar = 0.5 * density(h, p) * V * V
@@ -55,7 +55,7 @@ def flight_condition(V, h, p):
     return qbar, mach
 
 
-@njit(cache=True)
+@kernel
 def _flight_condition_rows(V, h, p, qbar, mach):
     for i in range(V.shape[0]):
         qbar[i], mach[i] = flight_condition(V[i], h[i], p)

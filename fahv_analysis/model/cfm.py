@@ -19,8 +19,8 @@ the fast simulation engine, trim and linearization all call :func:`cfm_rhs_kerne
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..kernel import kernel
 from ..params import ParameterSet
 from . import vector as pv
 from .aero import forces_and_moments_kernel
@@ -56,7 +56,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@kernel
 def cfm_rhs_kernel(x, u, p, out):
     """Write the CFM derivative ``dx/dt`` for one state into ``out``.
 
@@ -94,7 +94,7 @@ def cfm_rhs_kernel(x, u, p, out):
         out[8 + i] = -2.0 * p[pv.ZETA + i] * w * x[8 + i] - w * w * x[5 + i] + n[i]
 
 
-@njit(cache=True)
+@kernel
 def _cfm_rhs_rows(X, U, p, out):
     for i in range(X.shape[0]):
         cfm_rhs_kernel(X[i], U[i], p, out[i])

@@ -44,8 +44,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from ..kernel import kernel
 from ..params import ParameterSet
 from . import vector as pv
 from .aero import thrust_coefficients
@@ -55,7 +55,7 @@ from .batch import N_INPUTS, N_STATES, broadcast_rows
 N_COM = 14
 
 
-@njit(cache=True)
+@kernel
 def com_kernel(x, u, p, sgn_q):
     """COM terms at one rigid state (flexible states of ``x`` are ignored).
 
@@ -138,7 +138,7 @@ def com_kernel(x, u, p, sgn_q):
     )
 
 
-@njit(cache=True)
+@kernel
 def _com_rows(X, U, p, sgn_q, out):
     for i in range(X.shape[0]):
         r = com_kernel(X[i], U[i], p, sgn_q)

@@ -115,7 +115,37 @@ def parameters_from_mapping(data: Mapping[str, Any], where: str = "<memory>") ->
     where : str
         Name used in error messages (the file path).
     """
-    allowed_top = {"name", "description", "sources", *SECTIONS}
+    header, sections, provenance = read_document(data, where, SECTIONS)
+    return ParameterSet(
+        name=header["name"],
+        description=header["description"],
+        sources=MappingProxyType(dict(header["sources"])),
+        provenance=MappingProxyType(provenance),
+        source_file=None if where == "<memory>" else where,
+        **sections,
+    )
+
+
+def read_document(
+    data: Mapping[str, Any], where: str, schema: Mapping[str, type]
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Provenance]]:
+    """Validate a parsed document against a schema of section dataclasses.
+
+    Returns
+    -------
+    header : dict
+        ``name``, ``description`` and ``sources``.
+    sections : dict
+        Section name -> dataclass instance.
+    provenance : dict
+        ``"section.key"`` -> :class:`Provenance`.
+
+    Raises
+    ------
+    ParameterFileError
+        Naming the file, the key and the problem.
+    """
+    allowed_top = {"name", "description", "sources", *schema}
     for key in data:
         if key not in allowed_top:
             raise ParameterFileError(f"{where}: {key}: unknown key (section or field)")
@@ -130,7 +160,7 @@ def parameters_from_mapping(data: Mapping[str, Any], where: str = "<memory>") ->
 
     provenance: dict[str, Provenance] = {}
     sections: dict[str, Any] = {}
-    for section, cls in SECTIONS.items():
+    for section, cls in schema.items():
         if section not in data:
             raise ParameterFileError(f"{where}: {section}: missing section")
         table = data[section]
@@ -145,19 +175,12 @@ def parameters_from_mapping(data: Mapping[str, Any], where: str = "<memory>") ->
             key = f"{section}.{name}"
             if name not in table:
                 raise ParameterFileError(f"{where}: {key}: missing key")
-            entry = table[name]
-            raw, prov = _read_entry(entry, f, key, where, sources)
+            raw, prov = _read_entry(table[name], f, key, where, sources)
             values[name] = validate_value(raw, f, key, where)
             provenance[key] = prov
         sections[section] = cls(**values)
-    return ParameterSet(
-        name=data["name"],
-        description=data["description"],
-        sources=MappingProxyType(dict(sources)),
-        provenance=MappingProxyType(provenance),
-        source_file=None if where == "<memory>" else where,
-        **sections,
-    )
+    header = {"name": data["name"], "description": data["description"], "sources": sources}
+    return header, sections, provenance
 
 
 def _read_entry(
@@ -207,14 +230,19 @@ def _read_entry(
     return raw, Provenance(kind, justification, unit, note)
 
 
-def parameters_to_mapping(params: ParameterSet) -> dict[str, Any]:
-    """The TOML document (as nested dicts) that :func:`load_parameters` reads back."""
+def parameters_to_mapping(params: Any, schema: Mapping[str, type] = SECTIONS) -> dict[str, Any]:
+    """The TOML document (as nested dicts) that the loader reads back.
+
+    ``params`` is a :class:`ParameterSet` (or another set with ``name``,
+    ``description``, ``sources``, ``provenance`` and one attribute per section of
+    ``schema``, such as a controller gain set).
+    """
     doc: dict[str, Any] = {
         "name": params.name,
         "description": params.description,
         "sources": dict(params.sources),
     }
-    for section, _cls in SECTIONS.items():
+    for section in schema:
         obj = getattr(params, section)
         table: dict[str, Any] = {}
         for f in fields(obj):
@@ -257,10 +285,10 @@ def parameter_hash(params: ParameterSet) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def provenance_table(params: ParameterSet) -> list[dict[str, str]]:
+def provenance_table(params: Any, schema: Mapping[str, type] = SECTIONS) -> list[dict[str, str]]:
     """One row per value: key, value, unit, provenance kind, justification, note."""
     rows = []
-    for section, _cls in SECTIONS.items():
+    for section in schema:
         obj = getattr(params, section)
         for f in fields(obj):
             key = f"{section}.{f.name}"

@@ -92,6 +92,7 @@ _POSITIVE = "positive"  # value > 0
 _NONNEGATIVE = "nonnegative"  # value >= 0
 _INCREASING = "increasing"  # strictly increasing vector
 _GT_ONE = "greater_than_one"  # value > 1
+_POSITIVE_INTEGER = "positive_integer"  # whole number >= 1
 
 
 def _scalar(unit: str, check: str | None = None, doc: str = "") -> Any:
@@ -327,13 +328,7 @@ class ParameterSet:
 
     def get(self, key: str) -> Any:
         """The value stored under ``"section.key"`` (a float, tuple or :class:`Range`)."""
-        section, _, name = key.partition(".")
-        if section not in SECTIONS or not name:
-            raise KeyError(f"unknown parameter key {key!r}")
-        obj = getattr(self, section)
-        if name not in {f.name for f in fields(obj)}:
-            raise KeyError(f"unknown parameter key {key!r}")
-        return getattr(obj, name)
+        return get_value(self, SECTIONS, key)
 
     def with_values(self, updates: Mapping[str, Any], note: str = "") -> ParameterSet:
         """A copy with some values replaced.
@@ -351,31 +346,50 @@ class ParameterSet:
         ParameterSet
             The modified, validated set.
         """
-        from dataclasses import replace
+        return replace_values(self, SECTIONS, updates, note)
 
-        by_section: dict[str, dict[str, Any]] = {}
-        for key, value in updates.items():
-            self.get(key)  # raises KeyError for unknown keys
-            section, _, name = key.partition(".")
-            by_section.setdefault(section, {})[name] = value
-        changes: dict[str, Any] = {}
-        for section, values in by_section.items():
-            obj = getattr(self, section)
-            checked = {}
-            for f in fields(obj):
-                if f.name in values:
-                    checked[f.name] = validate_value(
-                        values[f.name], f, f"{section}.{f.name}", self.source_file or "<memory>"
-                    )
-            changes[section] = replace(obj, **checked)
-        prov = dict(self.provenance)
-        if note:
-            for key in updates:
-                old = prov.get(key)
-                if old is not None:
-                    joined = f"{old.note}; {note}" if old.note else note
-                    prov[key] = Provenance(old.kind, old.justification, old.unit, joined)
-        return replace(self, provenance=MappingProxyType(prov), **changes)
+
+def get_value(obj: Any, schema: Mapping[str, type], key: str) -> Any:
+    """The value stored under ``"section.key"`` of a set built on ``schema``."""
+    section, _, name = key.partition(".")
+    if section not in schema or not name:
+        raise KeyError(f"unknown parameter key {key!r}")
+    sec = getattr(obj, section)
+    if name not in {f.name for f in fields(sec)}:
+        raise KeyError(f"unknown parameter key {key!r}")
+    return getattr(sec, name)
+
+
+def replace_values(
+    obj: Any, schema: Mapping[str, type], updates: Mapping[str, Any], note: str = ""
+) -> Any:
+    """Copy of a frozen set (built on ``schema``) with validated replacements; ``note``
+    is appended to the provenance note of each replaced value."""
+    from dataclasses import replace
+
+    by_section: dict[str, dict[str, Any]] = {}
+    for key, value in updates.items():
+        get_value(obj, schema, key)  # raises KeyError for unknown keys
+        section, _, name = key.partition(".")
+        by_section.setdefault(section, {})[name] = value
+    where = getattr(obj, "source_file", None) or "<memory>"
+    changes: dict[str, Any] = {}
+    for section, values in by_section.items():
+        sec = getattr(obj, section)
+        checked = {
+            f.name: validate_value(values[f.name], f, f"{section}.{f.name}", where)
+            for f in fields(sec)
+            if f.name in values
+        }
+        changes[section] = replace(sec, **checked)
+    prov = dict(obj.provenance)
+    if note:
+        for key in updates:
+            old = prov.get(key)
+            if old is not None:
+                joined = f"{old.note}; {note}" if old.note else note
+                prov[key] = Provenance(old.kind, old.justification, old.unit, joined)
+    return replace(obj, provenance=MappingProxyType(prov), **changes)
 
 
 # ---------------------------------------------------------------------------------------
@@ -401,6 +415,8 @@ def _check(value: float, check: str | None, key: str, where: str) -> None:
         raise ParameterFileError(
             f"{where}: {key}: value {value!r} is not physically possible (must be >= 0)"
         )
+    if check == _POSITIVE_INTEGER and not (value >= 1.0 and value == int(value)):
+        raise ParameterFileError(f"{where}: {key}: value {value!r} must be a whole number >= 1")
     if check == _GT_ONE and not value > 1.0:
         raise ParameterFileError(
             f"{where}: {key}: value {value!r} is not physically possible (must be > 1)"
