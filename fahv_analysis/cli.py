@@ -191,6 +191,56 @@ def _count(items: Sequence[str]) -> dict[str, int]:
 
 
 # ---------------------------------------------------------------------------------------
+# diagram
+# ---------------------------------------------------------------------------------------
+
+
+def _gains(args: argparse.Namespace):
+    from .params.gains import load_gains
+
+    return load_gains(args.gains)
+
+
+def cmd_diagram(args: argparse.Namespace) -> int:
+    from . import diagram
+    from .closed_loop import build_closed_loop
+
+    params = _load(args)
+    cl = build_closed_loop(args.design, params, _gains(args), reference=args.reference)
+    out = _out(args, "diagram")
+    stem = out / f"closed_loop_{args.design}_{args.reference}"
+    formats = ["dot", "svg", "tikz"] if args.format == "all" else [args.format]
+    written = []
+    for fmt in formats:
+        if fmt == "dot":
+            path = stem.with_suffix(".dot")
+            path.write_text(diagram.to_dot(cl))
+        elif fmt == "svg":
+            path = stem.with_suffix(".svg")
+            path.write_text(diagram.render_svg(cl))
+        else:
+            path = stem.with_suffix(".tex")
+            path.write_text(diagram.to_tikz(cl))
+        written.append(str(path))
+    table = out / f"connections_{args.design}_{args.reference}.txt"
+    table.write_text(cl.config.sgn_Q_record + "\n\n" + cl.connection_table() + "\n")
+    written.append(str(table))
+    if args.json:
+        print(
+            json.dumps(
+                {"files": written, "connections": len(cl.connections), "sgn_Q": cl.config.sgn_Q},
+                indent=2,
+            )
+        )
+    else:
+        print(
+            f"{len(cl.connections)} connections, {len(cl.blocks)} blocks; {cl.config.sgn_Q_record}"
+        )
+        print("wrote " + ", ".join(written))
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------
 
@@ -236,7 +286,40 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_envelope)
 
+    p = sub.add_parser(
+        "diagram",
+        help="draw the closed-loop interconnect",
+        description="Write the interconnect diagram of a design, generated from "
+        "the python-control interconnect: Graphviz DOT, SVG (needs Graphviz "
+        "'dot') or a standalone TikZ file, plus the connection table.",
+    )
+    p.add_argument("--format", choices=["dot", "svg", "tikz", "all"], default="svg")
+    p.add_argument(
+        "--design",
+        choices=["constrained", "constrained-linear", "unconstrained"],
+        default="constrained",
+    )
+    p.add_argument(
+        "--reference",
+        choices=["step", "constant_qbar", "external"],
+        default="step",
+        help="reference generation: step commands (scenarios 1/2), constant qbar "
+        "(3/4) or external references (linearization)",
+    )
+    _gains_arg(p)
+    _common(p, json_flag=True)
+    p.set_defaults(func=cmd_diagram)
+
     return parser
+
+
+def _gains_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--gains",
+        default="paper",
+        metavar="SET",
+        help="controller gain set: paper (Table 4), retuned, or a TOML file",
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -55,3 +55,24 @@ def nominal_trim(params):
 @pytest.fixture()
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def gains():
+    """The paper's Table-4 gain set."""
+    from fahv_analysis.params.gains import load_gains
+
+    return load_gains("paper")
+
+
+@pytest.fixture(scope="session")
+def closed_loops(params, gains):
+    """Closed loops of every design and reference, built once per session."""
+    from fahv_analysis.closed_loop import DESIGNS, REFERENCES, build_closed_loop, controller_config
+
+    out = {}
+    for design in DESIGNS:
+        cfg = controller_config(design, gains, params)
+        for ref in REFERENCES:
+            out[(design, ref)] = build_closed_loop(design, params, gains, reference=ref, config=cfg)
+    return out

@@ -1,0 +1,281 @@
+"""Closed-loop operating points (SPEC 7.2).
+
+At a trim of the vehicle, the closed loop's equilibrium is found with the plant held at
+the trim and the references constant: the unknowns are the reference values (V_d, h_d)
+and the controller states (weights w_V, MLP estimate, command filters); the equations are
+their stationarity and that the controller's applied inputs equal the trim inputs.
+
+The robust-term states xi_phi, xi_delta_e are held at given values ("frozen", like the
+adaptation for margin analysis). Their long-run value is 0: whenever the tracking error
+is outside its dead band (``|z| >= psi``), xi' = -(k_xi + k^2/2 ... ) xi drives xi to 0,
+and at the equilibria of this loop the errors are outside their dead bands (the
+operating point reports it). The auxiliary sigma states are 0.
+
+Because the FPA step has no integral action, the equilibrium has steady offsets: with
+trim angle of attack alpha*, S_gamma = -alpha*/K_gamma with
+K_gamma = k_gamma + 1/(2 a_gamma^2) + a_gamma^2/2 + (a_gamma^2/2) phi_hat |xi_gamma|^2, and
+z_h = V S_gamma / k_h (SPEC 6, expected findings); z_V is small but nonzero (the
+leakage b_V of the weight update).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..closed_loop import ClosedLoop
+from ..engines.compiled import (
+    AUTO,
+    M_SAT_DE,
+    M_SAT_PHI,
+    N_MODES,
+    S_ALPHA_D,
+    S_GAMMA_F,
+    S_PLANT,
+    S_Q_D,
+    S_REF_H,
+    S_REF_V,
+    S_VARPHI,
+    S_W,
+    S_XI_DE,
+    S_XI_PHI,
+    CompiledLoop,
+    compile_closed_loop,
+)
+from ..model.cfm import N_STATES as N_PLANT
+from ..trim import TrimResult
+
+COMPLEX_STEP = 1e-30
+
+
+@dataclass
+class OperatingPoint:
+    """A closed-loop equilibrium at a trim.
+
+    Attributes
+    ----------
+    ok : bool
+        Solved (residual below tolerance) with the commands inside the linear range of the
+        saturations.
+    reason : str
+        Why not, when not ok.
+    trim : TrimResult
+        The plant trim.
+    x : ndarray
+        Closed-loop state (interconnect order).
+    u : ndarray
+        Interconnect input (references or commands).
+    residual : float
+        Max-norm of the scaled stationarity residual.
+    offsets : dict
+        Steady errors ``z_V`` [ft/s], ``z_h`` [ft], ``S_gamma`` [rad], ``S_alpha`` [rad],
+        ``S_Q`` [rad/s] at the equilibrium.
+    frozen : dict
+        Held states and their values (``xi_phi``, ``xi_delta_e``).
+    outside_dead_band : dict
+        Whether ``|z_V| >= psi_V`` and ``|S_Q| >= psi_Q`` (then xi = 0 is the long-run value).
+    frozen_rates : dict
+        Rates of the held states at the point (0 when xi = 0 or inside the dead band).
+    """
+
+    ok: bool
+    reason: str
+    trim: TrimResult
+    x: np.ndarray
+    u: np.ndarray
+    residual: float
+    offsets: dict[str, float] = field(default_factory=dict)
+    frozen: dict[str, float] = field(default_factory=dict)
+    outside_dead_band: dict[str, bool] = field(default_factory=dict)
+    frozen_rates: dict[str, float] = field(default_factory=dict)
+
+
+def _unknown_indices(cc: CompiledLoop) -> np.ndarray:
+    ix = cc.ix
+    nw = cc.nets[0].shape[0]
+    idx = list(range(ix[S_W], ix[S_W] + nw))
+    idx += [ix[S_VARPHI], ix[S_GAMMA_F], ix[S_ALPHA_D], ix[S_Q_D]]
+    return np.array(idx, dtype=np.int64)
+
+
+def closed_loop_operating_point(
+    cl: ClosedLoop,
+    trim: TrimResult,
+    *,
+    xi_phi: float = 0.0,
+    xi_delta_e: float = 0.0,
+    tol: float = 1e-9,
+    compiled: CompiledLoop | None = None,
+) -> OperatingPoint:
+    """Equilibrium of the closed loop with the plant at ``trim`` (SPEC 7.2).
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        A closed loop with ``reference="external"`` or ``"step"``.
+    trim : TrimResult
+        A converged trim of the plant.
+    xi_phi, xi_delta_e : float
+        Values of the held robust-term states (default 0, their long-run value).
+    tol : float
+        Tolerance of the scaled residual.
+
+    Returns
+    -------
+    OperatingPoint
+        With ``ok = False`` and a reason when the trim did not converge, the solve failed
+        or the equilibrium commands lie outside the linear range of the saturations.
+    """
+    if cl.reference not in ("external", "step"):
+        raise ValueError(
+            f"operating points need reference='external' or 'step' (got {cl.reference!r})"
+        )
+    cc = compile_closed_loop(cl) if compiled is None else compiled
+    n = cc.n_states
+    x = np.zeros(n)
+    u = np.zeros(cc.n_inputs)
+    if not trim.converged:
+        return OperatingPoint(False, f"trim did not converge: {trim.reason}", trim, x, u, np.inf)
+    ix = cc.ix
+    k = ix[S_PLANT]
+    x[k : k + N_PLANT] = trim.state
+    x[ix[S_XI_PHI]] = xi_phi
+    x[ix[S_XI_DE]] = xi_delta_e
+    unknown = _unknown_indices(cc)
+    V, h = trim.V, trim.h
+    external = cl.reference == "external"
+
+    def assemble(z):
+        xx = x.astype(z.dtype)
+        xx[unknown] = z[2:]
+        if external:
+            uu = np.array([z[0], 0.0, z[1], 0.0], dtype=z.dtype)
+        else:
+            uu = np.array([z[0], z[1]], dtype=z.dtype)
+            xx[ix[S_REF_V]] = z[0]
+            xx[ix[S_REF_H]] = z[1]
+        return xx, uu
+
+    sc = _residual_scales(cc, unknown)
+    lim = cl.plant_params.input_limits
+
+    def residual(z):
+        xx, uu = assemble(z)
+        xdot, sig = cc.evaluate(xx, uu, _LINEAR_MODES)
+        r = np.empty(len(z), dtype=xdot.dtype)
+        r[0] = (cc.signal(sig, "phi") - trim.phi) / lim.phi.width
+        r[1] = (cc.signal(sig, "delta_e") - trim.delta_e) / lim.delta_e.width
+        r[2:] = xdot[unknown] / sc
+        return r
+
+    def jacobian(z):
+        J = np.empty((len(z), len(z)))
+        for j in range(len(z)):
+            zc = z.astype(complex)
+            zc[j] += 1j * COMPLEX_STEP
+            J[:, j] = residual(zc).imag / COMPLEX_STEP
+        return J
+
+    z0 = np.zeros(2 + len(unknown))
+    # guess: the altitude offset that makes alpha_d = alpha* without integral action
+    ga = cl.config.gains.altitude
+    k_gamma = ga.k_gamma + 0.5 / ga.a_gamma**2 + 0.5 * ga.a_gamma**2
+    z0[0], z0[1] = V, h + V * trim.alpha / (k_gamma * ga.k_h)
+    # filters start at their commands given the guess (one evaluation per stage)
+    for slot in (S_GAMMA_F, S_ALPHA_D, S_Q_D):
+        xx, uu = assemble(z0)
+        _, sig = cc.evaluate(xx, uu, _LINEAR_MODES)
+        name = {S_GAMMA_F: "gamma_d", S_ALPHA_D: "alpha_d_bar", S_Q_D: "Q_d_bar"}[slot]
+        z0[2 + list(unknown).index(ix[slot])] = cc.signal(sig, name)
+    z = _damped_newton(residual, jacobian, z0)
+    res = float(np.max(np.abs(residual(z))))
+    xs, us = assemble(z)
+    xdot, sig = cc.evaluate(xs, us)  # AUTO branches: the real closed loop
+    g = cl.config.gains
+    z_v = float(cc.signal(sig, "z_V"))
+    s_q = float(cc.signal(sig, "S_Q"))
+    offsets = {
+        "z_V": z_v,
+        "z_h": float(h - cc.signal(sig, "h_d")),
+        "S_gamma": float(cc.signal(sig, "S_gamma")),
+        "S_alpha": float(cc.signal(sig, "S_alpha")),
+        "S_Q": s_q,
+    }
+    outside = {"xi_phi": abs(z_v) >= g.velocity.psi_V, "xi_delta_e": abs(s_q) >= g.altitude.psi_Q}
+    rates = {"xi_phi": float(xdot[ix[S_XI_PHI]]), "xi_delta_e": float(xdot[ix[S_XI_DE]])}
+    reason = ""
+    if not np.isfinite(res) or res > tol:
+        reason = f"no closed-loop equilibrium found (scaled residual {res:.3g})"
+    else:
+        phi_c, de_c = float(cc.signal(sig, "phi_c")), float(cc.signal(sig, "delta_e_c"))
+        if not (lim.phi.lower < phi_c < lim.phi.upper):
+            reason = f"equilibrium phi_c = {phi_c:.4g} is saturated"
+        elif not (lim.delta_e.lower < de_c < lim.delta_e.upper):
+            reason = f"equilibrium delta_e_c = {de_c:.4g} rad is saturated"
+    return OperatingPoint(
+        not reason,
+        reason,
+        trim,
+        xs,
+        us,
+        res,
+        offsets,
+        {"xi_phi": xi_phi, "xi_delta_e": xi_delta_e},
+        outside,
+        rates,
+    )
+
+
+def _damped_newton(residual, jacobian, z0, max_iter: int = 60):
+    """Newton's method with the exact Jacobian: full steps first (the equilibrium
+    equations are strongly nonlinear through the MLP estimate, and full Newton steps
+    recover from overshoot), then, if that does not converge, a backtracking line search
+    on the 2-norm of the residual."""
+    z = np.array(z0, dtype=float)
+    for _ in range(max_iter):
+        r = residual(z).real
+        if not np.all(np.isfinite(r)):
+            break
+        if np.max(np.abs(r)) < 1e-14:
+            return z
+        try:
+            z = z - np.linalg.solve(jacobian(z), r)
+        except np.linalg.LinAlgError:
+            break
+    r_full = residual(z).real if np.all(np.isfinite(z)) else np.full(len(z0), np.inf)
+    if np.all(np.isfinite(r_full)) and np.max(np.abs(r_full)) < 1e-12:
+        return z
+    z = np.array(z0, dtype=float)
+    r = residual(z).real
+    norm = np.linalg.norm(r)  # 2-norm: the Newton direction descends on it
+    for _ in range(max_iter):
+        if np.max(np.abs(r)) < 1e-14:
+            break
+        try:
+            dz = np.linalg.solve(jacobian(z), -r)
+        except np.linalg.LinAlgError:
+            dz = np.linalg.lstsq(jacobian(z), -r, rcond=None)[0]
+        step = 1.0
+        for _ls in range(30):
+            zt = z + step * dz
+            rt = residual(zt).real
+            nt = np.linalg.norm(rt)
+            if np.isfinite(nt) and nt < norm * (1.0 - 1e-4 * step):
+                break
+            step *= 0.5
+        else:
+            break
+        z, r, norm = zt, rt, nt
+    return z
+
+
+_LINEAR_MODES = np.full(N_MODES, AUTO, dtype=np.int64)
+_LINEAR_MODES[M_SAT_PHI] = 0
+_LINEAR_MODES[M_SAT_DE] = 0
+
+
+def _residual_scales(cc: CompiledLoop, unknown: np.ndarray) -> np.ndarray:
+    from ..engines.fast import state_scales
+
+    return state_scales(cc)[unknown]
