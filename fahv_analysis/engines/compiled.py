@@ -107,9 +107,12 @@ SLOT_STATES = {
     C_WIDTH_GAMMA,
     C_WIDTH_ALPHA,
     C_WIDTH_Q,
-) = range(40)
-N_CONFIG = 40
+    C_BREAK_PHI,
+    C_BREAK_DE,
+) = range(42)
+N_CONFIG = 42
 REF_STEP, REF_QBAR, REF_EXTERNAL = 0, 1, 2
+LOOP_BREAKS = ("phi", "delta_e")
 _REFERENCE_CODES = {"step": REF_STEP, "constant_qbar": REF_QBAR, "external": REF_EXTERNAL}
 
 # ---- switching modes ----
@@ -357,10 +360,17 @@ def closed_loop_eval(x, u, ix, c, p, nets, modes, xdot, sig):
         c[C_AALPHA],
         c[C_AQ],
     )
-    # plant (1)-(8)
+    # plant (1)-(8); with a loop break the plant input comes from the extra inputs that
+    # follow the reference inputs (the applied signal phi / delta_e stays the loop output)
     uu = np.empty(2, dtype=x.dtype)
     uu[0] = phi
     uu[1] = de
+    nref = 2 if ref == REF_STEP else (1 if ref == REF_QBAR else 4)
+    if c[C_BREAK_PHI] > 0.5:
+        uu[0] = u[nref] + zero
+        nref += 1
+    if c[C_BREAK_DE] > 0.5:
+        uu[1] = u[nref] + zero
     cfm_rhs_kernel(x[k : k + 11], uu, p, xdot[k : k + 11])
     # logged signals
     sig[G_V_D] = V_d
@@ -446,9 +456,11 @@ class CompiledLoop:
     nets : tuple
         Network arrays.
     n_states, n_inputs : int
-        Sizes of the interconnect's state and input.
+        Sizes of the interconnect's state and input (including loop-break inputs).
     state_names : tuple of str
         The interconnect's state labels.
+    breaks : tuple of str
+        Plant inputs at which the loop is opened.
     """
 
     ix: np.ndarray
@@ -458,6 +470,7 @@ class CompiledLoop:
     n_states: int
     n_inputs: int
     state_names: tuple[str, ...]
+    breaks: tuple[str, ...] = ()
 
     def evaluate(
         self, x: np.ndarray, u: np.ndarray, modes: np.ndarray | None = None
@@ -483,9 +496,22 @@ class CompiledLoop:
         return sig[SIGNAL_NAMES.index(name)]
 
 
-def compile_closed_loop(cl: ClosedLoop) -> CompiledLoop:
+def compile_closed_loop(cl: ClosedLoop, breaks: tuple[str, ...] = ()) -> CompiledLoop:
     """The arrays of :class:`CompiledLoop` for a closed loop (same gains, limits, networks,
-    plant parameters, design and reference)."""
+    plant parameters, design and reference).
+
+    Parameters
+    ----------
+    breaks : tuple of str
+        Open the loop at these plant inputs (``"phi"``, ``"delta_e"``, in that order): the
+        plant then takes that input from extra interconnect inputs appended after the
+        reference inputs, while the signals ``phi`` / ``delta_e`` remain what the
+        controller (through the saturation) applies: the loop output (SPEC 7.3).
+    """
+    for b in breaks:
+        if b not in LOOP_BREAKS:
+            raise ValueError(f"unknown loop break {b!r}; expected a subset of {LOOP_BREAKS}")
+    breaks = tuple(b for b in LOOP_BREAKS if b in breaks)
     names = cl.state_names
     ix = np.full(N_SLOTS, -1, dtype=np.int64)
     for slot, label in SLOT_STATES.items():
@@ -546,6 +572,8 @@ def compile_closed_loop(cl: ClosedLoop) -> CompiledLoop:
     c[C_REFERENCE] = _REFERENCE_CODES[cl.reference]
     c[C_WIDTH_V], c[C_WIDTH_GAMMA] = nets["xi_V"].width, nets["xi_gamma"].width
     c[C_WIDTH_ALPHA], c[C_WIDTH_Q] = nets["xi_alpha"].width, nets["xi_Q"].width
+    c[C_BREAK_PHI] = 1.0 if "phi" in breaks else 0.0
+    c[C_BREAK_DE] = 1.0 if "delta_e" in breaks else 0.0
     arrays = []
     for key in ("xi_V", "xi_gamma", "xi_alpha", "xi_Q"):
         net = nets[key]
@@ -560,6 +588,7 @@ def compile_closed_loop(cl: ClosedLoop) -> CompiledLoop:
         pv.as_packed(cl.plant_params),
         tuple(arrays),
         len(names),
-        cl.system.ninputs,
+        cl.system.ninputs + len(breaks),
         tuple(names),
+        breaks,
     )
