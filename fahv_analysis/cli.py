@@ -241,6 +241,107 @@ def cmd_diagram(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# simulate
+# ---------------------------------------------------------------------------------------
+
+
+def _gain_list(text: str) -> list[str]:
+    return ["paper", "retuned"] if text == "both" else [text]
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .runs import (
+        default_specs,
+        equilibrium_offsets,
+        run_batch,
+        step_convergence,
+        write_claims,
+        write_figures,
+    )
+    from .scenarios import RunSpec, load_scenarios
+
+    params = _load(args)
+    out = _out(args, "simulate")
+    scenarios = load_scenarios()
+    gain_sets = _gain_list(args.gains)
+    if args.all:
+        specs = default_specs(
+            gain_sets,
+            extra=not args.no_extra,
+            horizon=args.horizon,
+            step=args.step,
+            dt_out=args.dt_out,
+        )
+        if args.engine != "fast":
+            from dataclasses import replace
+
+            specs = [replace(s, engine=args.engine) for s in specs]
+    else:
+        if args.scenario is None or args.case is None:
+            raise ValueError("give --scenario and --case, or --all")
+        specs = [
+            RunSpec(
+                args.scenario,
+                args.case,
+                args.design,
+                g,
+                args.engine,
+                args.horizon,
+                args.step,
+                args.dt_out,
+                args.sigma0,
+            )
+            for g in gain_sets
+        ]
+    for spec in specs:
+        spec.validate(scenarios)
+    bar = tqdm(total=len(specs), desc="scenarios", unit="run", disable=args.json or None)
+    summary: dict[str, Any] = {}
+
+    def progress(label: str, doc: dict) -> None:
+        m = doc["metrics"]
+        summary[label] = {
+            "status": m["status"],
+            "max_abs_z_V": m["max_abs_z_V"],
+            "max_abs_z_h": m["max_abs_z_h"],
+            "max_abs_S_gamma": m["max_abs_S_gamma"],
+            "phi_saturation_s": m["saturation"]["phi"]["total_time_s"],
+            "delta_e_saturation_s": m["saturation"]["delta_e"]["total_time_s"],
+            "wall_time_s": m["wall_time_s"],
+            "message": m["message"],
+        }
+        bar.update(1)
+        bar.set_postfix_str(f"{label}: {m['status']}")
+
+    params_file = str(args.params) if args.params else None
+    docs = run_batch(specs, out, params_file=params_file, workers=args.workers, progress=progress)
+    bar.close()
+    if args.convergence:
+        for spec in tqdm(specs, desc="step convergence", unit="run", disable=args.json or None):
+            summary[spec.label()]["convergence"] = step_convergence(spec, params)
+        write_json({k: v.get("convergence") for k, v in summary.items()}, out / "convergence.json")
+    if not args.no_figures:
+        write_figures(docs, out, params)
+    if args.all:
+        offsets = {g: equilibrium_offsets(g, params) for g in gain_sets}
+        write_claims(docs, out, gain_sets, offsets)
+    write_json(summary, out / "summary.json")
+    if args.json:
+        print(json.dumps(to_jsonable(summary), indent=2))
+    else:
+        for label, s in summary.items():
+            print(
+                f"{label:45s} {s['status']:9s} max|z_V| = {s['max_abs_z_V']:9.3f} ft/s  "
+                f"max|z_h| = {s['max_abs_z_h']:9.2f} ft  phi sat {s['phi_saturation_s']:6.1f} s"
+                + (f"  ({s['message']})" if s["message"] else "")
+            )
+        print(f"wrote {out}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------
 
@@ -309,6 +410,50 @@ def build_parser() -> argparse.ArgumentParser:
     _gains_arg(p)
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_diagram)
+
+    p = sub.add_parser(
+        "simulate",
+        help="run the paper's scenarios 1-4 (cases I, II)",
+        description="Simulate a scenario of the paper's section 5 from the Table-2 "
+        "trim (times in s, speeds in ft/s, altitudes in ft): time histories (NPZ, "
+        "CSV), metrics (JSON) and figures in the layout of the paper's Figs. 2-13; "
+        "with --all the eight runs, the constrained-linear comparisons and the "
+        "claims table of SPEC 6.",
+    )
+    p.add_argument("--scenario", type=int, choices=[1, 2, 3, 4])
+    p.add_argument("--case", choices=["I", "II", "nominal"])
+    p.add_argument("--all", action="store_true", help="all scenarios and cases")
+    p.add_argument(
+        "--no-extra",
+        action="store_true",
+        help="with --all, skip the constrained-linear comparison runs",
+    )
+    p.add_argument("--engine", choices=["fast", "control"], default="fast")
+    p.add_argument(
+        "--design",
+        choices=["constrained", "constrained-linear", "unconstrained"],
+        default=None,
+        help="default: the scenario's design (SPEC 5)",
+    )
+    p.add_argument("--gains", default="paper", help="paper, retuned, both, or a gain file")
+    p.add_argument("--horizon", type=float, default=None, help="simulated time [s] (default 300)")
+    p.add_argument("--step", type=float, default=1e-3, help="fast-engine step [s]")
+    p.add_argument("--dt-out", type=float, default=0.1, help="output interval [s]")
+    p.add_argument(
+        "--sigma0",
+        type=float,
+        default=None,
+        help="initial value of both sigma states (erratum E13 demonstrations)",
+    )
+    p.add_argument("--workers", type=int, default=1, help="parallel processes")
+    p.add_argument(
+        "--convergence",
+        action="store_true",
+        help="also run every case at step/2 and report the difference",
+    )
+    p.add_argument("--no-figures", action="store_true")
+    _common(p, json_flag=True)
+    p.set_defaults(func=cmd_simulate)
 
     return parser
 

@@ -105,7 +105,7 @@ def closed_loop_operating_point(
     *,
     xi_phi: float = 0.0,
     xi_delta_e: float = 0.0,
-    tol: float = 1e-9,
+    tol: float = 1e-7,
     compiled: CompiledLoop | None = None,
 ) -> OperatingPoint:
     """Equilibrium of the closed loop with the plant at ``trim`` (SPEC 7.2).

@@ -1,0 +1,359 @@
+"""Running scenarios in batches: files written as runs finish, resume, figures, claims.
+
+Layout of an output directory::
+
+    <out>/<label>/history.npz      full time histories (t, states, signals, names)
+    <out>/<label>/history.csv      the same as CSV (one column per state / signal, plus z_h)
+    <out>/<label>/metrics.json     metrics, spec, input hash, engine statistics
+    <out>/figures/s<N>_<design>_<gains>_{tracking,attitude,inputs}.{svg,png}
+    <out>/claims.{csv,json,md}
+
+A run whose ``metrics.json`` exists with the same input hash (parameters, gains, spec,
+package version) is not recomputed: an interrupted batch resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .engines.result import SimulationResult
+from .io import ensure_dir, write_csv, write_json
+from .params import ParameterSet, default_parameters, parameter_hash
+from .params.gains import GainSet, gains_to_mapping, load_gains
+from .scenarios import RunSpec, ScenarioRun, load_scenarios, run_scenario
+
+
+def default_specs(
+    gains: Sequence[str] = ("paper",),
+    extra: bool = True,
+    horizon: float | None = None,
+    step: float = 1e-3,
+    dt_out: float = 0.1,
+) -> list[RunSpec]:
+    """The paper's eight runs (scenarios 1-4 x cases I, II) for each gain set, plus the
+    constrained-linear comparison runs of scenarios 1 and 3 when ``extra``."""
+    specs = []
+    for g in gains:
+        for number, sc in load_scenarios().items():
+            for design in (sc.design, *(sc.extra_designs if extra else ())):
+                for case in ("I", "II"):
+                    specs.append(RunSpec(number, case, design, g, "fast", horizon, step, dt_out))
+    return specs
+
+
+def input_hash(spec: RunSpec, params: ParameterSet, gains: GainSet) -> str:
+    """Hash of everything a run depends on."""
+    blob = json.dumps(
+        {
+            "spec": asdict(spec),
+            "params": parameter_hash(params),
+            "gains": gains_to_mapping(gains),
+            "version": __version__,
+        },
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def history_columns(res: SimulationResult) -> tuple[list[str], np.ndarray]:
+    """Column names and data of a run's history table (states, signals, z_h)."""
+    names = ["t"] + list(res.state_names) + list(res.signal_names) + ["z_h"]
+    z_h = res.plant("h") - res.signal("h_d")
+    data = np.column_stack([res.t, res.x, res.signals, z_h])
+    return names, data
+
+
+def write_history(res: SimulationResult, directory: Path) -> None:
+    """Write ``history.npz`` and ``history.csv``."""
+    names, data = history_columns(res)
+    tmp = directory / "history.tmp.npz"
+    np.savez_compressed(
+        tmp,
+        t=res.t,
+        x=res.x,
+        signals=res.signals,
+        state_names=np.array(res.state_names),
+        signal_names=np.array(res.signal_names),
+        status=np.array(res.status),
+        message=np.array(res.message),
+        engine=np.array(res.engine),
+    )
+    os.replace(tmp, directory / "history.npz")
+    rows = [dict(zip(names, row, strict=True)) for row in data]
+    write_csv(rows, directory / "history.csv", names)
+
+
+def load_history(directory: str | Path) -> SimulationResult:
+    """Read back a run written by :func:`write_history`."""
+    d = np.load(Path(directory) / "history.npz", allow_pickle=False)
+    return SimulationResult(
+        d["t"],
+        d["x"],
+        d["signals"],
+        tuple(str(s) for s in d["state_names"]),
+        tuple(str(s) for s in d["signal_names"]),
+        str(d["status"]),
+        str(d["message"]),
+        str(d["engine"]),
+    )
+
+
+def write_run(run: ScenarioRun, out: Path, digest: str) -> Path:
+    """Write one run's files; ``metrics.json`` last (its presence marks completion)."""
+    directory = ensure_dir(out / run.spec.label())
+    write_history(run.result, directory)
+    doc = {
+        "spec": asdict(run.spec),
+        "input_hash": digest,
+        "scenario": asdict(run.scenario),
+        "sgn_Q": run.sgn_Q_record,
+        "events": [asdict(e) for e in run.result.events[:2000]],
+        "n_events": len(run.result.events),
+        "metrics": run.metrics,
+    }
+    write_json(doc, directory / "metrics.json")
+    return directory
+
+
+def finished(out: Path, spec: RunSpec, digest: str) -> dict | None:
+    """The stored metrics document of a finished run with this input hash, else None."""
+    path = out / spec.label() / "metrics.json"
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return doc if doc.get("input_hash") == digest else None
+
+
+def _worker(spec: RunSpec, params_file: str | None, out: str) -> dict:
+    from .params import load_parameters
+
+    params = load_parameters(params_file) if params_file else default_parameters()
+    gains = load_gains(spec.gains)
+    digest = input_hash(spec, params, gains)
+    run = run_scenario(spec, params, gains)
+    write_run(run, Path(out), digest)
+    return json.loads((Path(out) / spec.label() / "metrics.json").read_text())
+
+
+def run_batch(
+    specs: Iterable[RunSpec],
+    out: str | Path,
+    *,
+    params_file: str | None = None,
+    workers: int = 1,
+    progress: Callable[[str, dict], None] | None = None,
+) -> dict[str, dict]:
+    """Run (or resume) a batch; returns ``label -> metrics document``.
+
+    Parameters
+    ----------
+    specs : iterable of RunSpec
+    out : path
+        Output directory.
+    params_file : str, optional
+        Vehicle parameter file (default set if None).
+    workers : int
+        Parallel processes (1: in this process).
+    progress : callable, optional
+        Called with ``(label, document)`` as each run finishes (or is found finished).
+    """
+    out = ensure_dir(out)
+    from .params import load_parameters
+
+    params = load_parameters(params_file) if params_file else default_parameters()
+    docs: dict[str, dict] = {}
+    todo = []
+    for spec in specs:
+        digest = input_hash(spec, params, load_gains(spec.gains))
+        doc = finished(out, spec, digest)
+        if doc is not None:
+            docs[spec.label()] = doc
+            if progress:
+                progress(spec.label(), doc)
+        else:
+            todo.append(spec)
+    if workers <= 1:
+        for spec in todo:
+            doc = _worker(spec, params_file, str(out))
+            docs[spec.label()] = doc
+            if progress:
+                progress(spec.label(), doc)
+        return docs
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(_worker, spec, params_file, str(out)): spec for spec in todo}
+        for fut in as_completed(futures):
+            spec = futures[fut]
+            doc = fut.result()
+            docs[spec.label()] = doc
+            if progress:
+                progress(spec.label(), doc)
+    return docs
+
+
+def runs_by_key(docs: dict[str, dict]) -> dict[tuple[int, str, str, str], dict]:
+    """``(scenario, case, design, gains) -> metrics`` for the claims table."""
+    out = {}
+    for doc in docs.values():
+        s = doc["spec"]
+        design = s["design"] or doc["scenario"]["design"]
+        if s.get("sigma0") is None and s.get("engine", "fast") == "fast":
+            out[(s["scenario"], s["case"], design, s["gains"])] = doc["metrics"]
+    return out
+
+
+def write_figures(docs: dict[str, dict], out: Path, params: ParameterSet) -> list[Path]:
+    """The paper-layout figures for every (scenario, design, gains), cases overlaid."""
+    from .figures import save_figure
+    from .figures.scenario import figure_attitude, figure_inputs, figure_tracking
+
+    groups: dict[tuple, list[tuple[str, str]]] = {}
+    for label, doc in docs.items():
+        s = doc["spec"]
+        if s.get("sigma0") is not None:
+            continue
+        design = s["design"] or doc["scenario"]["design"]
+        groups.setdefault((s["scenario"], design, s["gains"]), []).append((s["case"], label))
+    fig_dir = ensure_dir(out / "figures")
+    lim = params.input_limits
+    paths: list[Path] = []
+    for (number, design, g), members in sorted(groups.items()):
+        runs = [(case, load_history(out / label)) for case, label in sorted(members)]
+        title = f"Scenario {number}, {design}, gains {g}"
+        stem = fig_dir / f"s{number}_{design}_{g}"
+        paths += save_figure(figure_tracking(runs, title), f"{stem}_tracking")
+        paths += save_figure(figure_attitude(runs, title), f"{stem}_attitude")
+        paths += save_figure(
+            figure_inputs(
+                runs, title, (lim.phi.lower, lim.phi.upper), (lim.delta_e.lower, lim.delta_e.upper)
+            ),
+            f"{stem}_inputs",
+        )
+    return paths
+
+
+def claims_markdown(rows) -> str:
+    """The claims table as Markdown."""
+    gains = sorted({g for r in rows for g in r.ours})
+    head = (
+        "| claim | statement | paper | "
+        + " | ".join(f"ours ({g}) | verdict ({g})" for g in gains)
+        + " |"
+    )
+    sep = "|" + "---|" * (3 + 2 * len(gains))
+    lines = [head, sep]
+    for r in rows:
+        cells = [r.claim, r.statement, r.paper]
+        for g in gains:
+            cells += [r.ours.get(g, ""), r.verdict.get(g, "")]
+        lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
+    lines.append("")
+    lines.append("Reasons for the differences:")
+    lines.append("")
+    for r in rows:
+        for g in gains:
+            if r.reason.get(g):
+                lines.append(f"- **{r.claim} ({g})**: {r.reason[g]}")
+    return "\n".join(lines) + "\n"
+
+
+def write_claims(
+    docs: dict[str, dict],
+    out: Path,
+    gain_sets: Sequence[str],
+    offsets: dict[str, dict] | None = None,
+) -> list[Path]:
+    """Claims table as CSV, JSON and Markdown."""
+    from .claims import claims_rows_flat, claims_table
+
+    rows = claims_table(runs_by_key(docs), tuple(gain_sets), offsets)
+    flat = claims_rows_flat(rows)
+    p1 = write_csv(flat, out / "claims.csv")
+    p2 = write_json([asdict(r) for r in rows], out / "claims.json")
+    p3 = out / "claims.md"
+    p3.write_text(claims_markdown(rows))
+    return [p1, p2, p3]
+
+
+def equilibrium_offsets(gains_name: str, params: ParameterSet | None = None) -> dict[str, Any]:
+    """Steady offsets of the closed-loop equilibrium at the Table-2 trim (C3/C4 reasons)."""
+    from .closed_loop import build_closed_loop
+    from .linear.operating_point import closed_loop_operating_point
+    from .trim import trim_level_flight
+
+    params = default_parameters() if params is None else params
+    gains = load_gains(gains_name)
+    nom = params.nominal
+    trim = trim_level_flight(nom.V, nom.h, nom.gamma, params)
+    cl = build_closed_loop("constrained", params, gains, reference="external")
+    op = closed_loop_operating_point(cl, trim)
+    ga = gains.altitude
+    return {
+        "z_h": op.offsets["z_h"],
+        "S_gamma": op.offsets["S_gamma"],
+        "z_V": op.offsets["z_V"],
+        "alpha": trim.alpha,
+        "K_gamma_k_h": -trim.alpha / op.offsets["S_gamma"] * ga.k_h,
+        "ok": op.ok,
+    }
+
+
+def step_convergence(
+    spec: RunSpec, params: ParameterSet | None = None, gains: GainSet | None = None
+) -> dict[str, Any]:
+    """Difference between the fast engine's answers at step h and h/2 for one run.
+
+    Returns the largest difference over the common horizon of the plant states (relative
+    to each state's range over the run) and of z_V [ft/s], z_h [ft] and S_gamma [rad]
+    (absolute), and where the h run ends (a diverged run is compared up to its end).
+    """
+    from dataclasses import replace
+
+    params = default_parameters() if params is None else params
+    gains = load_gains(spec.gains) if gains is None else gains
+    a = run_scenario(spec, params, gains).result
+    b = run_scenario(replace(spec, step=spec.step / 2), params, gains).result
+    n = min(len(a.t), len(b.t))
+    out: dict[str, Any] = {
+        "step_s": spec.step,
+        "half_step_s": spec.step / 2,
+        "compared_until_s": float(a.t[n - 1]),
+        "status_h": a.status,
+        "status_h2": b.status,
+    }
+    worst = 0.0
+    worst_name = ""
+    for name in ("V", "h", "gamma", "alpha", "Q", "eta1", "eta2", "eta3"):
+        ya, yb = a.plant(name)[:n], b.plant(name)[:n]
+        rng = max(float(np.ptp(yb)), 1e-12)
+        d = float(np.max(np.abs(ya - yb))) / rng
+        if d > worst:
+            worst, worst_name = d, name
+    out["max_state_difference_relative_to_range"] = worst
+    out["worst_state"] = worst_name
+    za = {
+        "z_V": a.signal("z_V")[:n],
+        "z_h": (a.plant("h") - a.signal("h_d"))[:n],
+        "S_gamma": a.signal("S_gamma")[:n],
+    }
+    zb = {
+        "z_V": b.signal("z_V")[:n],
+        "z_h": (b.plant("h") - b.signal("h_d"))[:n],
+        "S_gamma": b.signal("S_gamma")[:n],
+    }
+    for k in za:
+        out[f"max_abs_difference_{k}"] = float(np.max(np.abs(za[k] - zb[k])))
+    return out

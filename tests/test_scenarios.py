@@ -1,0 +1,267 @@
+"""Scenarios as data, the runner, metrics, batch resume and the claims table."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from fahv_analysis.claims import CLAIMS, claims_table
+from fahv_analysis.params.schema import ParameterFileError
+from fahv_analysis.runs import default_specs, run_batch, runs_by_key
+from fahv_analysis.scenarios import RunSpec, load_scenarios, run_scenario
+
+
+def test_scenarios_match_spec_5():
+    sc = load_scenarios()
+    assert sorted(sc) == [1, 2, 3, 4]
+    assert sc[1].V_cmd == 10600.0 and sc[1].h_cmd == 98500.0 and sc[1].design == "constrained"
+    assert sc[2].design == "unconstrained" and sc[4].design == "unconstrained"
+    assert sc[3].reference == "constant_qbar" and sc[3].V_cmd is None
+    assert sc[1].extra_designs == ("constrained-linear",)
+    assert all(s.horizon == 300.0 for s in sc.values())
+    assert sc[1].omega_f == 0.03 and sc[1].zeta_f == 0.95 and sc[3].qbar_c == 2075.44
+    assert len(default_specs(("paper",))) == 12 and len(default_specs(("paper",), extra=False)) == 8
+
+
+def test_bad_scenario_file(tmp_path):
+    bad = tmp_path / "s.toml"
+    bad.write_text(
+        "[reference]\nomega_f = {value = 0.03}\nzeta_f = {value = 0.95}\n"
+        'qbar_c = {value = 2075.44}\n[scenario.1]\nreference = "ramp"\n'
+    )
+    with pytest.raises(ParameterFileError, match=r"scenario\.1\.reference"):
+        load_scenarios(bad)
+
+
+def test_run_spec_validation():
+    sc = load_scenarios()
+    with pytest.raises(ValueError, match="unknown scenario"):
+        RunSpec(7, "I").validate(sc)
+    with pytest.raises(ValueError, match="unknown case"):
+        RunSpec(1, "III").validate(sc)
+    with pytest.raises(ValueError, match="engine"):
+        RunSpec(1, "I", engine="euler").validate(sc)
+
+
+@pytest.fixture(scope="module")
+def short_run(params, gains):
+    return run_scenario(RunSpec(1, "nominal", horizon=15.0, dt_out=0.05), params, gains)
+
+
+def test_metrics_structure_and_values(short_run):
+    m = short_run.metrics
+    res = short_run.result
+    assert m["status"] == "ok" and m["t_end_s"] == pytest.approx(15.0)
+    z_v = res.signal("z_V")
+    assert m["max_abs_z_V"] == pytest.approx(np.max(np.abs(z_v)))
+    assert m["max_abs_z_V_after_10s"] == pytest.approx(np.max(np.abs(z_v[res.t >= 10.0])))
+    sat = m["saturation"]["phi"]
+    # phi starts saturated low (the cold controller commands phi_c = 0) and saturates high
+    # after ~12 s when the reference asks more acceleration than phi_max gives
+    assert sat["saturates"] and sat["intervals"][0][0] == 0.0
+    assert any(a > 10.0 for a, _ in sat["intervals"])
+    assert sat["source"] == "located events"
+    phi_c = res.signal("phi_c")
+    in_sat = np.zeros_like(res.t, dtype=bool)
+    for a, b in sat["intervals"]:
+        in_sat |= (res.t > a + 1e-9) & (res.t < b - 1e-9)
+    lim = (0.1, 1.2)
+    assert np.all((phi_c[in_sat] >= lim[1] - 1e-9) | (phi_c[in_sat] <= lim[0] + 1e-9))
+    assert m["divergence"]["engine_stopped"] is False
+    for name in ("eta1", "eta2", "eta3"):
+        assert m["flexible"][name]["min"] <= m["flexible"][name]["max"]
+
+
+def test_feasibility_check_reports_the_acceleration_deficit(short_run):
+    f = short_run.metrics["feasibility"]
+    # SPEC 6: the reference asks ~30 ft/s^2 at its peak; over 15 s it has reached ~22
+    assert f["reference_peak_acceleration_ftps2"] > 15.0
+    assert 15.0 < f["available_acceleration_at_peak_ftps2"] < 30.0
+    assert f["max_deficit_ftps2"] > 0.0 and not f["feasible"]
+
+
+def test_E1_constrained_equals_unconstrained(params, gains):
+    # the printed sigma systems stay at 0: scenarios 1 and 2 give the same run
+    a = run_scenario(RunSpec(1, "nominal", horizon=20.0), params, gains)
+    b = run_scenario(RunSpec(2, "nominal", horizon=20.0), params, gains)
+    np.testing.assert_allclose(a.result.plant("V"), b.result.plant("V"), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.result.plant("h"), b.result.plant("h"), rtol=0, atol=1e-9)
+    assert np.all(a.result.signal("sigma_phi") == 0.0)
+    assert np.all(a.result.signal("sigma_delta_e") == 0.0)
+
+
+def test_batch_writes_and_resumes(tmp_path, monkeypatch):
+    specs = [RunSpec(1, "II", horizon=3.0), RunSpec(3, "II", horizon=3.0)]
+    seen = []
+    docs = run_batch(specs, tmp_path, progress=lambda label, doc: seen.append(label))
+    assert len(docs) == 2 and len(seen) == 2
+    for spec in specs:
+        d = tmp_path / spec.label()
+        assert (d / "history.npz").stat().st_size > 0
+        assert (d / "history.csv").read_text().startswith("t,ref_")
+        doc = json.loads((d / "metrics.json").read_text())
+        assert doc["input_hash"] and doc["metrics"]["t_end_s"] == pytest.approx(3.0)
+    # a second batch finds them finished and does not simulate again
+    import fahv_analysis.runs as runs_mod
+
+    def boom(*a, **k):
+        raise AssertionError("recomputed a finished run")
+
+    monkeypatch.setattr(runs_mod, "_worker", boom)
+    again = run_batch(specs, tmp_path)
+    assert set(again) == set(docs)
+    # a changed input (horizon) is recomputed
+    with pytest.raises(AssertionError, match="recomputed"):
+        run_batch([RunSpec(1, "II", horizon=4.0)], tmp_path)
+
+
+def _fake_metrics(
+    status="ok",
+    zv=5.0,
+    zh=1.0,
+    sg=1e-4,
+    phi_sat=True,
+    de_sat=False,
+    t_back=50.0,
+    t_reach=190.0,
+    dh=13500.0,
+    dv=2916.0,
+):
+    interval = [[10.0, t_back]] if phi_sat else []
+    return {
+        "status": status,
+        "message": "" if status == "ok" else "diverged at t = 3 s",
+        "t_end_s": 300.0,
+        "max_abs_z_V": zv,
+        "max_abs_z_V_after_10s": zv,
+        "max_abs_z_h": zh,
+        "max_abs_z_h_after_10s": zh,
+        "max_abs_S_gamma": sg,
+        "max_abs_S_gamma_after_10s": sg,
+        "final": {
+            "V": 10600.0,
+            "h": 98500.0,
+            "V_d": 10762.1,
+            "z_V": 0,
+            "z_h": 0,
+            "S_gamma": 0,
+            "h_d": 98500.0,
+        },
+        "saturation": {
+            "phi": {
+                "saturates": phi_sat,
+                "intervals": interval,
+                "total_time_s": t_back - 10.0 if phi_sat else 0.0,
+                "returns_to_linear_at_s": t_back if phi_sat else None,
+            },
+            "delta_e": {
+                "saturates": de_sat,
+                "intervals": [[0.0, 0.4]] if de_sat else [],
+                "total_time_s": 0.4 if de_sat else 0.0,
+            },
+        },
+        "divergence": {"left_admissible_box": None},
+        "flexible": {
+            n: {"min": -0.1, "max": 0.6, "final": 0.5}
+            for n in ("eta1", "eta2", "eta3", "eta1_dot", "eta2_dot", "eta3_dot")
+        },
+        "feasibility": {
+            "feasible": True,
+            "reference_peak_acceleration_ftps2": 30.0,
+            "reference_peak_time_s": 33.0,
+            "available_acceleration_at_peak_ftps2": 31,
+            "max_deficit_ftps2": -1.0,
+            "time_with_deficit_s": 0.0,
+        },
+        "time_to_reach_V_s": t_reach,
+        "time_to_reach_h_s": t_reach,
+        "h_gain_ft": dh,
+        "V_gain_ftps": dv,
+    }
+
+
+def test_claims_table_verdicts_follow_the_metrics():
+    good = {
+        (s, c, d, "g"): _fake_metrics(
+            zv=(3.0 if c == "I" else 2.0), t_back=(53 if c == "I" else 63)
+        )
+        for s, d in ((1, "constrained"), (3, "constrained"))
+        for c in ("I", "II")
+    }
+    good.update(
+        {
+            (s, c, "unconstrained", "g"): _fake_metrics(status="diverged")
+            for s in (2, 4)
+            for c in ("I", "II")
+        }
+    )
+    # C11 needs case I worse than case II
+    for s in (1, 3):
+        good[(s, "I", "constrained", "g")]["saturation"]["phi"]["total_time_s"] = 50.0
+        good[(s, "II", "constrained", "g")]["saturation"]["phi"]["total_time_s"] = 40.0
+    rows = {r.claim: r for r in claims_table(good, ("g",))}
+    assert len(rows) == len(CLAIMS) == 12
+    assert all(r.verdict["g"] == "reproduced" for r in rows.values()), {
+        k: (r.verdict["g"], r.ours["g"]) for k, r in rows.items()
+    }
+    bad = dict(good)
+    bad[(1, "I", "constrained", "g")] = _fake_metrics(zv=400.0, zh=60.0, de_sat=True)
+    rows = {
+        r.claim: r
+        for r in claims_table(
+            bad,
+            ("g",),
+            {"g": {"z_h": -37.8, "S_gamma": -0.0096, "alpha": 0.0606, "K_gamma_k_h": 12.6}},
+        )
+    }
+    for claim in ("C1", "C3", "C5"):
+        assert rows[claim].verdict["g"] == "not reproduced"
+    assert "no integral action" in rows["C3"].reason["g"]
+    missing = claims_table({}, ("g",))
+    assert all(r.verdict["g"] == "not evaluated" for r in missing)
+
+
+def test_runs_by_key_skips_demonstration_runs(tmp_path):
+    docs = {
+        "a": {
+            "spec": {
+                "scenario": 1,
+                "case": "I",
+                "design": None,
+                "gains": "paper",
+                "sigma0": 0.01,
+                "engine": "fast",
+            },
+            "scenario": {"design": "constrained"},
+            "metrics": {},
+        }
+    }
+    assert runs_by_key(docs) == {}
+
+
+def test_cli_simulate_short(tmp_path, capsys):
+    from fahv_analysis.cli import main
+
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "3",
+                "--case",
+                "II",
+                "--horizon",
+                "2",
+                "--out",
+                str(tmp_path),
+                "--json",
+            ]
+        )
+        == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    (label,) = out
+    assert label == "s3_caseII_constrained_paper" and out[label]["status"] == "ok"
+    assert (tmp_path / "figures" / "s3_constrained_paper_tracking.svg").stat().st_size > 0
