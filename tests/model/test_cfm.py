@@ -163,15 +163,20 @@ def test_rhs_matches_equations_of_motion_at_a_point(params, packed):
 
 
 def _central_jacobian(x, u, p):
+    """Five-point central differences with a relative step per variable (4th order: the
+    truncation error is negligible and the rounding error ~ eps / step)."""
     n, m = len(x), len(u)
     z = np.concatenate([x, u])
     J = np.zeros((11, n + m))
+
+    def f(zz):
+        return cfm_rhs(zz[:n], zz[n:], p)
+
     for j in range(n + m):
-        hj = 1e-5 * max(abs(z[j]), 1e-3)  # ~ eps^(1/3): optimal for central differences
-        zp, zm = z.copy(), z.copy()
-        zp[j] += hj
-        zm[j] -= hj
-        J[:, j] = (cfm_rhs(zp[:n], zp[n:], p) - cfm_rhs(zm[:n], zm[n:], p)) / (2 * hj)
+        hj = 1e-3 * max(abs(z[j]), 1e-3)
+        e = np.zeros(n + m)
+        e[j] = hj
+        J[:, j] = (8 * (f(z + e) - f(z - e)) - (f(z + 2 * e) - f(z - 2 * e))) / (12 * hj)
     return J[:, :n], J[:, n:]
 
 
@@ -179,7 +184,7 @@ def _central_jacobian(x, u, p):
 def test_jacobians_agree_with_central_differences(packed, x, u):
     A, B = cfm_jacobians(x, u, packed)
     Ac, Bc = _central_jacobian(x, u, packed)
-    # relative to the size of each row's entries (central differences carry ~1e-9 rel noise)
+    # relative to the size of each row's entries
     for exact, approx in ((A, Ac), (B, Bc)):
         scale = np.maximum(np.abs(exact).max(axis=1, keepdims=True), 1e-12)
         assert np.max(np.abs(exact - approx) / scale) < 1e-6
