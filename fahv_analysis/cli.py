@@ -437,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--gains", default="paper", help="paper, retuned, both, or a gain file")
     p.add_argument("--horizon", type=float, default=None, help="simulated time [s] (default 300)")
-    p.add_argument("--step", type=float, default=1e-3, help="fast-engine step [s]")
+    p.add_argument("--step", type=float, default=2e-3, help="fast-engine step [s] (default 0.002)")
     p.add_argument("--dt-out", type=float, default=0.1, help="output interval [s]")
     p.add_argument(
         "--sigma0",

@@ -178,7 +178,8 @@ class RunSpec:
     horizon : float or None
         Override of the scenario's horizon [s].
     step : float
-        Fast-engine step [s].
+        Fast-engine step [s] (default 2 ms; ``fahv simulate --convergence`` reports the
+        difference to a run at half the step).
     dt_out : float
         Output interval [s].
     sigma0 : float or None
@@ -191,7 +192,7 @@ class RunSpec:
     gains: str = "paper"
     engine: str = "fast"
     horizon: float | None = None
-    step: float = 1e-3
+    step: float = 2e-3
     dt_out: float = 0.05
     sigma0: float | None = None
 

@@ -20,29 +20,45 @@ from .base import BlockParameterError, check_array, check_positive
 
 
 @kernel
-def rbf_basis_value(x, centres, lower, upper, width, i):
-    """Value of basis function ``i`` at input ``x`` (1-D array)."""
-    d2 = 0.0 * x[0]
+def rbf_normalise(x, lower, upper):
+    """Inputs mapped to [-1, 1] over ``[lower, upper]`` (same dtype as ``x``)."""
+    xn = np.empty(lower.shape[0], dtype=x.dtype)
+    for j in range(lower.shape[0]):
+        xn[j] = 2.0 * (x[j] - lower[j]) / (upper[j] - lower[j]) - 1.0
+    return xn
+
+
+@kernel
+def rbf_value_normalised(xn, centres, width, i):
+    """Value of basis function ``i`` at a normalised input ``xn``."""
+    d2 = 0.0 * xn[0]
     for j in range(centres.shape[1]):
-        xn = 2.0 * (x[j] - lower[j]) / (upper[j] - lower[j]) - 1.0
-        d = xn - centres[i, j]
+        d = xn[j] - centres[i, j]
         d2 = d2 + d * d
     return np.exp(-d2 / (2.0 * width * width)) / (np.sqrt(2.0 * np.pi) * width)
 
 
 @kernel
+def rbf_basis_value(x, centres, lower, upper, width, i):
+    """Value of basis function ``i`` at input ``x`` (1-D array)."""
+    return rbf_value_normalised(rbf_normalise(x, lower, upper), centres, width, i)
+
+
+@kernel
 def rbf_basis_into(x, centres, lower, upper, width, out):
     """Write the basis vector ``xi(x)`` into ``out``."""
+    xn = rbf_normalise(x, lower, upper)
     for i in range(centres.shape[0]):
-        out[i] = rbf_basis_value(x, centres, lower, upper, width, i)
+        out[i] = rbf_value_normalised(xn, centres, width, i)
 
 
 @kernel
 def rbf_square_norm(x, centres, lower, upper, width):
     """``xi(x)^T xi(x)`` without allocating the basis vector."""
+    xn = rbf_normalise(x, lower, upper)
     s = 0.0 * x[0]
     for i in range(centres.shape[0]):
-        r = rbf_basis_value(x, centres, lower, upper, width, i)
+        r = rbf_value_normalised(xn, centres, width, i)
         s = s + r * r
     return s
 
@@ -50,9 +66,10 @@ def rbf_square_norm(x, centres, lower, upper, width):
 @kernel
 def rbf_dot(w, x, centres, lower, upper, width):
     """``w^T xi(x)``."""
+    xn = rbf_normalise(x, lower, upper)
     s = 0.0 * x[0]
     for i in range(centres.shape[0]):
-        s = s + w[i] * rbf_basis_value(x, centres, lower, upper, width, i)
+        s = s + w[i] * rbf_value_normalised(xn, centres, width, i)
     return s
 
 

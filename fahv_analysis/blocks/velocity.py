@@ -18,7 +18,7 @@ import numpy as np
 from ..kernel import kernel
 from .auxiliary import robust_gain_term
 from .base import block_params, check_positive
-from .rbf import RBFNetwork, rbf_basis_value, rbf_dot
+from .rbf import RBFNetwork, rbf_dot, rbf_normalise, rbf_value_normalised
 
 
 @kernel
@@ -29,9 +29,15 @@ def velocity_command(z_v, v_d_dot, sigma_phi, xi_phi, w_dot_xi, k_v):
 
 @kernel
 def weight_rates_into(w, x, z_v, centres, lower, upper, width, gamma_v, b_v, out):
-    """Adaptive law (33): write ``w_V'`` into ``out``."""
+    """Adaptive law (33): write ``w_V'`` into ``out``; returns ``w^T xi_V(x)`` (used by (31))
+    so that the basis is evaluated once."""
+    xn = rbf_normalise(x, lower, upper)
+    wxi = 0.0 * z_v
     for i in range(centres.shape[0]):
-        out[i] = gamma_v * (rbf_basis_value(x, centres, lower, upper, width, i) * z_v - b_v * w[i])
+        r = rbf_value_normalised(xn, centres, width, i)
+        out[i] = gamma_v * (r * z_v - b_v * w[i])
+        wxi = wxi + w[i] * r
+    return wxi
 
 
 def velocity_controller_block(

@@ -37,7 +37,7 @@ from ..blocks.auxiliary import (
 from ..blocks.base import cs_abs
 from ..blocks.filters import command_filter_rate
 from ..blocks.guidance import flight_path_command
-from ..blocks.rbf import rbf_dot, rbf_square_norm
+from ..blocks.rbf import rbf_square_norm
 from ..blocks.references import constant_qbar_speed, prefilter_rates
 from ..blocks.saturation import saturate_in_mode, saturation_mode
 from ..blocks.velocity import velocity_command, weight_rates_into
@@ -109,8 +109,9 @@ SLOT_STATES = {
     C_WIDTH_Q,
     C_BREAK_PHI,
     C_BREAK_DE,
-) = range(42)
-N_CONFIG = 42
+    C_SAME_ALPHA_Q_NETWORK,
+) = range(43)
+N_CONFIG = 43
 REF_STEP, REF_QBAR, REF_EXTERNAL = 0, 1, 2
 LOOP_BREAKS = ("phi", "delta_e")
 _REFERENCE_CODES = {"step": REF_STEP, "constant_qbar": REF_QBAR, "external": REF_EXTERNAL}
@@ -259,13 +260,7 @@ def closed_loop_eval(x, u, ix, c, p, nets, modes, xdot, sig):
     z_v = V - V_d
     xi_phi = x[ix[S_XI_PHI]]
     sigma_phi = x[ix[S_SIGMA_PHI]] if variant != SIGMA_NONE else zero
-    wxi = rbf_dot(x[iw : iw + nw], inp1, cV, loV, hiV, c[C_WIDTH_V])
-    phi_c = velocity_command(z_v, V_d_dot, sigma_phi, xi_phi, wxi, c[C_KV])
-    m = modes[M_SAT_PHI]
-    if m == AUTO:
-        m = saturation_mode(phi_c, c[C_PHI_MIN], c[C_PHI_MAX])
-    phi = saturate_in_mode(phi_c, c[C_PHI_MIN], c[C_PHI_MAX], m)
-    weight_rates_into(
+    wxi = weight_rates_into(
         x[iw : iw + nw],
         inp1,
         z_v,
@@ -277,6 +272,11 @@ def closed_loop_eval(x, u, ix, c, p, nets, modes, xdot, sig):
         c[C_BV],
         xdot[iw : iw + nw],
     )
+    phi_c = velocity_command(z_v, V_d_dot, sigma_phi, xi_phi, wxi, c[C_KV])
+    m = modes[M_SAT_PHI]
+    if m == AUTO:
+        m = saturation_mode(phi_c, c[C_PHI_MIN], c[C_PHI_MAX])
+    phi = saturate_in_mode(phi_c, c[C_PHI_MIN], c[C_PHI_MAX], m)
     m = modes[M_XI_PHI]
     if m == AUTO:
         m = xi_active(z_v, c[C_PSI_V])
@@ -322,7 +322,10 @@ def closed_loop_eval(x, u, ix, c, p, nets, modes, xdot, sig):
     xdot[ix[S_Q_D]] = q_d_dot
     # step 3 (68), xi_delta_e (69), sigma_delta_e (67)
     s_q = Q - q_d
-    xi_q2 = rbf_square_norm(inp3, cQ, loQ, hiQ, c[C_WIDTH_Q])
+    if c[C_SAME_ALPHA_Q_NETWORK] > 0.5:  # identical networks: the same value, computed once
+        xi_q2 = xi_a2
+    else:
+        xi_q2 = rbf_square_norm(inp3, cQ, loQ, hiQ, c[C_WIDTH_Q])
     xi_de = x[ix[S_XI_DE]]
     sigma_de = x[ix[S_SIGMA_DE]] if variant != SIGMA_NONE else zero
     u_q = pitch_control(s_q, q_d_dot, s_alpha, sigma_de, xi_de, varphi, xi_q2, c[C_KQ], c[C_AQ])
@@ -572,6 +575,15 @@ def compile_closed_loop(cl: ClosedLoop, breaks: tuple[str, ...] = ()) -> Compile
     c[C_REFERENCE] = _REFERENCE_CODES[cl.reference]
     c[C_WIDTH_V], c[C_WIDTH_GAMMA] = nets["xi_V"].width, nets["xi_gamma"].width
     c[C_WIDTH_ALPHA], c[C_WIDTH_Q] = nets["xi_alpha"].width, nets["xi_Q"].width
+    na, nq = nets["xi_alpha"], nets["xi_Q"]
+    same = (
+        na.inputs == nq.inputs
+        and na.width == nq.width
+        and np.array_equal(na.centres, nq.centres)
+        and np.array_equal(na.lower, nq.lower)
+        and np.array_equal(na.upper, nq.upper)
+    )
+    c[C_SAME_ALPHA_Q_NETWORK] = 1.0 if same else 0.0
     c[C_BREAK_PHI] = 1.0 if "phi" in breaks else 0.0
     c[C_BREAK_DE] = 1.0 if "delta_e" in breaks else 0.0
     arrays = []

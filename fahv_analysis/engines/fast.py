@@ -165,9 +165,34 @@ def _build_lu(J, h, LU, piv):
 
 @kernel
 def _sdirk_step(
-    x0, u, h, ix, c, p, nets, modes, LU, piv, atol, rtol, maxit, out, K, R, Z, F, D, sig, counters
+    x0,
+    u,
+    h,
+    ix,
+    c,
+    p,
+    nets,
+    modes,
+    LU,
+    piv,
+    atol,
+    rtol,
+    maxit,
+    out,
+    K,
+    R,
+    Z,
+    F,
+    D,
+    sig,
+    counters,
+    Kp,
 ):
-    """One SDIRK3 step from x0 with held modes; returns 0 (ok) or 1 (Newton failed)."""
+    """One SDIRK3 step from x0 with held modes; returns 0 (ok) or 1 (Newton failed).
+
+    ``Kp`` holds the stage derivatives of the previous step: the Newton iteration of stage
+    i starts from ``R_i + h gamma Kp_i`` (the derivatives change little from step to step).
+    """
     n = x0.shape[0]
     hg = h * _G
     for i in range(3):
@@ -176,7 +201,7 @@ def _sdirk_step(
             for j in range(i):
                 s += h * _A[i, j] * K[j, m]
             R[m] = s
-            Z[m] = s + (hg * K[i - 1, m] if i > 0 else 0.0)
+            Z[m] = s + hg * Kp[i, m]
         converged = False
         prev = 1e300
         for it in range(maxit):
@@ -287,6 +312,7 @@ def _integrate(
     xn = np.empty(n)
     xs = np.empty(n)
     K = np.zeros((3, n))
+    Kp = np.zeros((3, n))
     R = np.empty(n)
     Z = np.empty(n)
     F = np.empty(n)
@@ -310,6 +336,9 @@ def _integrate(
     max_ev = ev_t.shape[0]
     closed_loop_eval(x, u, ix, c, p, nets, auto, f0, sig)
     modes_from_state(x, ix, c, sig, modes)
+    for i in range(3):
+        for m in range(n):
+            Kp[i, m] = f0[m]
     t = t0
     out_t[0] = t
     for m in range(n):
@@ -359,6 +388,7 @@ def _integrate(
             D,
             sig,
             counters,
+            Kp,
         )
         if st != 0:
             counters[3] += 1
@@ -397,6 +427,7 @@ def _integrate(
                     D,
                     sig,
                     counters,
+                    Kp,
                 )
                 if st == 0:
                     ok = True
@@ -465,6 +496,7 @@ def _integrate(
                         D,
                         sig,
                         counters,
+                        Kp,
                     )
                     if st != 0:
                         gt = -ga  # no implicit solution past the crossing: new side
@@ -515,6 +547,7 @@ def _integrate(
                 D,
                 sig,
                 counters,
+                Kp,
             )
             if st != 0:
                 status = 2
@@ -537,6 +570,9 @@ def _integrate(
             since_jac = jac_every  # refresh after the switch
         for m in range(n):
             x[m] = xn[m]
+        for i in range(3):
+            for m in range(n):
+                Kp[i, m] = K[i, m]
         t = t_target if reaches else t + hs
         counters[0] += 1
         since_jac += 1
@@ -608,8 +644,8 @@ def simulate_fast(
     *,
     step: float = 1e-3,
     dt_out: float = 0.01,
-    rtol: float = 1e-10,
-    jacobian_every: int = 20,
+    rtol: float = 1e-9,
+    jacobian_every: int = 50,
     max_newton: int = 8,
     max_events: int = 100_000,
     compiled: CompiledLoop | None = None,

@@ -26,7 +26,7 @@ def test_engines_agree_on_5s_to_1e6_relative_on_every_state(scenario1_start):
     # transient (saturated inputs, dead-band switches) is the hard part of the horizon
     cl, x0, u = scenario1_start
     ref = simulate_control(cl, x0, u, 5.0, rtol=1e-11)
-    fast = simulate_fast(cl, x0, u, 5.0, step=6.25e-5)
+    fast = simulate_fast(cl, x0, u, 5.0, step=6.25e-5, rtol=1e-10)
     assert ref.ok and fast.ok
     floor = 1e-3 * state_scales(compile_closed_loop(cl))
     err = _relative_error(fast, ref, floor)

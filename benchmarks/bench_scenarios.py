@@ -1,0 +1,112 @@
+"""Benchmark of the scenario runs (issue: scenarios and the fast engine).
+
+    python benchmarks/bench_scenarios.py
+
+Measures, on this machine and in one run of this script:
+- wall time and peak memory (RSS of a fresh process) of one 300-s scenario with the fast
+  engine (scenario 1, case II, retuned gains; and scenario 1 nominal with the paper gains);
+- the speed-up over the python-control engine, both timed side by side on the same
+  closed loop over the first 5 s (the python-control engine is too slow for 300 s; the
+  ratio of the 5-s wall times is reported, and the 300-s estimate of the python-control
+  engine is that time scaled by 60, which is optimistic for it: the start-up transient is
+  the easy part for a fixed-step method);
+- all eight paper runs (scenarios 1-4 x cases I, II) in two parallel processes.
+Writes ``benchmarks/results/scenarios.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+
+from _timing import record
+
+ONE_RUN = """
+import json, resource, time
+from fahv_analysis.scenarios import RunSpec, run_scenario
+t = time.perf_counter()
+run = run_scenario(RunSpec({scenario}, "{case}", gains="{gains}", horizon=300.0))
+wall = time.perf_counter() - t
+print(json.dumps({{"wall_s": wall, "engine_s": run.result.stats["wall_time_s"],
+                  "status": run.result.status,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+"""
+
+
+def one_run(scenario: int, case: str, gains: str) -> dict:
+    # warm the numba cache first so that compilation is not timed
+    code = ONE_RUN.format(scenario=scenario, case=case, gains=gains)
+    subprocess.run([sys.executable, "-c", code], capture_output=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def engines_side_by_side(horizon: float = 5.0) -> dict:
+    import numpy as np
+
+    from fahv_analysis.engines.control_engine import simulate_control
+    from fahv_analysis.engines.fast import simulate_fast
+    from fahv_analysis.params import default_parameters
+    from fahv_analysis.params.gains import load_gains
+    from fahv_analysis.scenarios import RunSpec, load_scenarios, scenario_closed_loop
+    from fahv_analysis.trim import trim_level_flight
+
+    params = default_parameters()
+    sc = load_scenarios()
+    spec = RunSpec(1, "II", gains="retuned")
+    cl = scenario_closed_loop(spec, params, load_gains("retuned"), sc)
+    trim = trim_level_flight(7846.0, 85000.0, 0.0, params)
+    x0 = cl.initial_state(trim.state)
+    u = sc[1].commands()
+    simulate_fast(cl, x0, u, 1.0, step=spec.step)  # compile
+    t = time.perf_counter()
+    fast = simulate_fast(cl, x0, u, horizon, step=spec.step)
+    t_fast = time.perf_counter() - t
+    t = time.perf_counter()
+    ctrl = simulate_control(cl, x0, u, horizon, rtol=1e-8)
+    t_ctrl = time.perf_counter() - t
+    diff = float(np.max(np.abs(fast.plant("V") - ctrl.plant("V"))))
+    return {
+        "horizon_s": horizon,
+        "fast_s": t_fast,
+        "control_s": t_ctrl,
+        "speedup": t_ctrl / t_fast,
+        "control_300s_estimate_s": t_ctrl * 300.0 / horizon,
+        "max_abs_V_difference_ftps": diff,
+        "control_method": "BDF rtol 1e-8",
+    }
+
+
+def eight_runs(workers: int = 2) -> dict:
+    from fahv_analysis.runs import default_specs, run_batch
+
+    specs = default_specs(("retuned",), extra=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        docs = run_batch(specs, tmp, workers=workers)
+        wall = time.perf_counter() - t
+    return {
+        "runs": len(specs),
+        "workers": workers,
+        "wall_s": wall,
+        "statuses": sorted(d["metrics"]["status"] for d in docs.values()),
+    }
+
+
+def main() -> None:
+    data = {
+        "one_run_s1_caseII_retuned": one_run(1, "II", "retuned"),
+        "one_run_s1_nominal_paper": one_run(1, "nominal", "paper"),
+        "engines_side_by_side": engines_side_by_side(),
+        "eight_runs_parallel": eight_runs(2),
+    }
+    path = record("scenarios", data)
+    print(json.dumps(data, indent=2))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
