@@ -342,6 +342,55 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# errata
+# ---------------------------------------------------------------------------------------
+
+
+def cmd_errata(args: argparse.Namespace) -> int:
+    from .errata import design_comparison, e13_demonstration, e13_figure, sigma_figure
+    from .figures import save_figure
+    from .runs import default_specs, run_batch
+
+    params = _load(args)
+    out = _out(args, "errata")
+    gain_sets = _gain_list(args.gains)
+    runs_dir = Path(args.runs) if args.runs else out / "runs"
+    params_file = str(args.params) if args.params else None
+    specs = default_specs(gain_sets, extra=True, horizon=args.horizon)
+    docs = run_batch(specs, runs_dir, params_file=params_file, workers=args.workers)
+    rows = design_comparison(docs, runs_dir)
+    write_csv(rows, out / "design_comparison.csv")
+    figs = []
+    for g in gain_sets:
+        for sc in (1, 3):
+            for case in ("I", "II"):
+                figs += save_figure(
+                    sigma_figure(docs, runs_dir, sc, case, g),
+                    out / f"e1_sigma_s{sc}_case{case}_{g}",
+                )
+    demo = e13_demonstration(params, gains=gain_sets[0])
+    write_json({k: v for k, v in demo.items() if k != "results"}, out / "e13.json")
+    figs += save_figure(e13_figure(demo), out / "e13_sigma")
+    if args.json:
+        print(json.dumps(to_jsonable({"design_comparison": rows, "e13": demo["table"]}), indent=2))
+    else:
+        for r in rows:
+            print(
+                f"{r['scenarios']} case {r['case']:2s} {r['gains']:8s}: max|dV| constrained "
+                f"vs unconstrained = {r.get('max_abs_dV_constrained_vs_unconstrained', 0):.3g}"
+                f" ft/s, max|sigma_phi| (printed) = {r['constrained_max_abs_sigma_phi']:.3g}"
+            )
+        for name, e in demo["table"].items():
+            print(
+                f"E13 {name:38s}: max|sigma_delta_e| = {e['max_abs_sigma_delta_e']:.4g}, "
+                f"final = {e['final_sigma_delta_e']:.4g}, ever increased: "
+                f"{e['sigma_delta_e_ever_increased']}"
+            )
+        print(f"wrote {out}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------
 
@@ -454,6 +503,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true")
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser(
+        "errata",
+        help="demonstrate errata E1 and E13 on the scenarios",
+        description="Scenarios 1 and 3 with the constrained, unconstrained and "
+        "constrained-linear designs side by side (E1: the printed sigma systems "
+        "stay in their band), and a run from sigma(0) = 0.01 integrated by the "
+        "engines and by a plain fixed-step RK4 (E13).",
+    )
+    p.add_argument("--gains", default="paper", help="paper, retuned, both, or a gain file")
+    p.add_argument(
+        "--runs",
+        default=None,
+        metavar="DIR",
+        help="reuse the scenario runs of a 'fahv simulate --all' directory",
+    )
+    p.add_argument("--horizon", type=float, default=None, help="simulated time [s]")
+    p.add_argument("--workers", type=int, default=1)
+    _common(p, json_flag=True)
+    p.set_defaults(func=cmd_errata)
 
     return parser
 

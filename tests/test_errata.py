@@ -1,0 +1,33 @@
+"""The errata in action: E1 (constrained == unconstrained) and E13 (explicit stepping)."""
+
+from __future__ import annotations
+
+from fahv_analysis.errata import design_comparison, e13_demonstration
+from fahv_analysis.runs import run_batch
+from fahv_analysis.scenarios import RunSpec
+
+
+def test_design_comparison_shows_E1(tmp_path):
+    specs = [
+        RunSpec(1, "II", "constrained", horizon=5.0),
+        RunSpec(2, "II", "unconstrained", horizon=5.0),
+        RunSpec(1, "II", "constrained-linear", horizon=5.0),
+    ]
+    docs = run_batch(specs, tmp_path)
+    (row,) = design_comparison(docs, tmp_path)
+    assert row["constrained_max_abs_sigma_phi"] == 0.0
+    assert row["max_abs_dV_constrained_vs_unconstrained"] == 0.0
+    assert row["max_abs_dh_constrained_vs_unconstrained"] == 0.0
+    # the linear compensator does act once an input saturates
+    assert row["constrained-linear_max_abs_sigma_delta_e"] > 1e-3
+
+
+def test_e13_demonstration_short():
+    demo = e13_demonstration(horizon=0.3)
+    table = demo["table"]
+    fast, ref, rk4 = (table[k] for k in table)
+    for e in (fast, ref):
+        assert not e["sigma_delta_e_ever_increased"]
+        assert e["max_abs_sigma_delta_e"] <= 0.01 + 1e-15
+        assert e["final_sigma_delta_e"] == demo["psi"]
+    assert rk4["sigma_delta_e_ever_increased"] and rk4["max_abs_sigma_delta_e"] > 0.01
