@@ -255,6 +255,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .runs import (
         default_specs,
         equilibrium_offsets,
+        half_step_specs,
         run_batch,
         step_convergence,
         write_claims,
@@ -316,12 +317,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         bar.set_postfix_str(f"{label}: {m['status']}")
 
     params_file = str(args.params) if args.params else None
-    docs = run_batch(specs, out, params_file=params_file, workers=args.workers, progress=progress)
+    batch = specs + (half_step_specs(specs) if args.convergence else [])
+    bar.total = len(batch)
+    docs = run_batch(batch, out, params_file=params_file, workers=args.workers, progress=progress)
     bar.close()
     if args.convergence:
-        for spec in tqdm(specs, desc="step convergence", unit="run", disable=args.json or None):
-            summary[spec.label()]["convergence"] = step_convergence(spec, params)
-        write_json({k: v.get("convergence") for k, v in summary.items()}, out / "convergence.json")
+        conv = step_convergence(specs, out)
+        for label, d in conv.items():
+            summary[label]["convergence"] = d
+        write_json(conv, out / "convergence.json")
+        keep = {s.label() for s in specs}
+        docs = {k: v for k, v in docs.items() if k in keep}
+        summary = {k: v for k, v in summary.items() if k in keep}
     if not args.no_figures:
         write_figures(docs, out, params)
     if args.all:

@@ -311,31 +311,24 @@ def equilibrium_offsets(gains_name: str, params: ParameterSet | None = None) -> 
     }
 
 
-def step_convergence(
-    spec: RunSpec, params: ParameterSet | None = None, gains: GainSet | None = None
-) -> dict[str, Any]:
-    """Difference between the fast engine's answers at step h and h/2 for one run.
-
-    Returns the largest difference over the common horizon of the plant states (relative
-    to each state's range over the run) and of z_V [ft/s], z_h [ft] and S_gamma [rad]
-    (absolute), and where the h run ends (a diverged run is compared up to its end).
-    """
+def half_step_specs(specs: Iterable[RunSpec]) -> list[RunSpec]:
+    """The same runs at half the step (for :func:`step_convergence`)."""
     from dataclasses import replace
 
-    params = default_parameters() if params is None else params
-    gains = load_gains(spec.gains) if gains is None else gains
-    a = run_scenario(spec, params, gains).result
-    b = run_scenario(replace(spec, step=spec.step / 2), params, gains).result
+    return [replace(s, step=s.step / 2) for s in specs if s.engine == "fast"]
+
+
+def compare_histories(a: SimulationResult, b: SimulationResult) -> dict[str, Any]:
+    """Largest differences between two runs of the same case over their common horizon:
+    plant states relative to each state's range over ``b``, and z_V [ft/s], z_h [ft],
+    S_gamma [rad] absolute."""
     n = min(len(a.t), len(b.t))
     out: dict[str, Any] = {
-        "step_s": spec.step,
-        "half_step_s": spec.step / 2,
         "compared_until_s": float(a.t[n - 1]),
-        "status_h": a.status,
-        "status_h2": b.status,
+        "status_a": a.status,
+        "status_b": b.status,
     }
-    worst = 0.0
-    worst_name = ""
+    worst, worst_name = 0.0, ""
     for name in ("V", "h", "gamma", "alpha", "Q", "eta1", "eta2", "eta3"):
         ya, yb = a.plant(name)[:n], b.plant(name)[:n]
         rng = max(float(np.ptp(yb)), 1e-12)
@@ -344,16 +337,26 @@ def step_convergence(
             worst, worst_name = d, name
     out["max_state_difference_relative_to_range"] = worst
     out["worst_state"] = worst_name
-    za = {
-        "z_V": a.signal("z_V")[:n],
-        "z_h": (a.plant("h") - a.signal("h_d"))[:n],
-        "S_gamma": a.signal("S_gamma")[:n],
-    }
-    zb = {
-        "z_V": b.signal("z_V")[:n],
-        "z_h": (b.plant("h") - b.signal("h_d"))[:n],
-        "S_gamma": b.signal("S_gamma")[:n],
-    }
-    for k in za:
-        out[f"max_abs_difference_{k}"] = float(np.max(np.abs(za[k] - zb[k])))
+    for key, fa, fb in (
+        ("z_V", a.signal("z_V"), b.signal("z_V")),
+        ("z_h", a.plant("h") - a.signal("h_d"), b.plant("h") - b.signal("h_d")),
+        ("S_gamma", a.signal("S_gamma"), b.signal("S_gamma")),
+    ):
+        out[f"max_abs_difference_{key}"] = float(np.max(np.abs(fa[:n] - fb[:n])))
     return out
+
+
+def step_convergence(specs: Iterable[RunSpec], out: Path) -> dict[str, dict[str, Any]]:
+    """For every run at step h whose run at h/2 is also in ``out``: the differences of
+    :func:`compare_histories` (label of the h run -> differences)."""
+    from dataclasses import replace
+
+    result = {}
+    for spec in specs:
+        half = replace(spec, step=spec.step / 2)
+        da, db = out / spec.label(), out / half.label()
+        if (da / "history.npz").is_file() and (db / "history.npz").is_file():
+            d = compare_histories(load_history(da), load_history(db))
+            d.update({"step_s": spec.step, "half_step_s": half.step})
+            result[spec.label()] = d
+    return result

@@ -29,6 +29,7 @@ from .params.schema import ParameterFileError
 from .trim import trim_level_flight
 
 ENGINES = ("fast", "control")
+DEFAULT_STEP = 2e-3  # s, fast-engine step of the scenario runs
 CASES = ("I", "II")
 
 
@@ -192,7 +193,7 @@ class RunSpec:
     gains: str = "paper"
     engine: str = "fast"
     horizon: float | None = None
-    step: float = 2e-3
+    step: float = DEFAULT_STEP
     dt_out: float = 0.05
     sigma0: float | None = None
 
@@ -202,7 +203,8 @@ class RunSpec:
         gname = Path(self.gains).stem if self.gains not in ("paper", "retuned") else self.gains
         extra = "" if self.sigma0 is None else f"_sigma0-{self.sigma0:g}"
         eng = "" if self.engine == "fast" else f"_{self.engine}"
-        return f"s{self.scenario}_case{self.case}_{design}_{gname}{extra}{eng}"
+        step = "" if self.step == DEFAULT_STEP else f"_step{self.step:g}"
+        return f"s{self.scenario}_case{self.case}_{design}_{gname}{extra}{eng}{step}"
 
     def validate(self, scenarios: dict[int, Scenario]) -> None:
         """Raise ``ValueError`` naming the offending field."""
