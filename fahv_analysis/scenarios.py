@@ -22,7 +22,12 @@ import numpy as np
 
 from .closed_loop import DESIGNS, ClosedLoop, build_closed_loop, controller_config
 from .engines.result import SimulationResult
-from .model.uncertainty import CASE_SIZES, perturb_parameters, uncertainty_case
+from .model.uncertainty import (
+    CASE_SIZES,
+    UncertaintySample,
+    perturb_parameters,
+    uncertainty_case,
+)
 from .params import ParameterSet, default_parameters
 from .params.gains import GainSet, load_gains
 from .params.schema import ParameterFileError
@@ -185,6 +190,9 @@ class RunSpec:
         Output interval [s].
     sigma0 : float or None
         Initial value of both sigma states (default: the gain set's, 0).
+    uncertainty : UncertaintySample or None
+        An explicit plant perturbation (Monte Carlo); overrides ``case``'s deterministic
+        directions (``case`` then only labels the run).
     """
 
     scenario: int
@@ -196,6 +204,7 @@ class RunSpec:
     step: float = DEFAULT_STEP
     dt_out: float = 0.05
     sigma0: float | None = None
+    uncertainty: UncertaintySample | None = None
 
     def label(self, scenarios: dict[int, Scenario] | None = None) -> str:
         """A file-system-friendly name, e.g. ``s1_caseI_constrained_paper``."""
@@ -204,7 +213,8 @@ class RunSpec:
         extra = "" if self.sigma0 is None else f"_sigma0-{self.sigma0:g}"
         eng = "" if self.engine == "fast" else f"_{self.engine}"
         step = "" if self.step == DEFAULT_STEP else f"_step{self.step:g}"
-        return f"s{self.scenario}_case{self.case}_{design}_{gname}{extra}{eng}{step}"
+        unc = "" if self.uncertainty is None else f"_{self.uncertainty.label.replace(' ', '-')}"
+        return f"s{self.scenario}_case{self.case}_{design}_{gname}{extra}{eng}{step}{unc}"
 
     def validate(self, scenarios: dict[int, Scenario]) -> None:
         """Raise ``ValueError`` naming the offending field."""
@@ -247,7 +257,8 @@ def scenario_closed_loop(
     spec.validate(scenarios)
     sc = scenarios[spec.scenario]
     design = spec.design or sc.design
-    plant = perturb_parameters(params, uncertainty_case(spec.case))
+    sample = spec.uncertainty if spec.uncertainty is not None else uncertainty_case(spec.case)
+    plant = perturb_parameters(params, sample)
     cfg = controller_config(design, gains, params)
     return build_closed_loop(
         design,
