@@ -1,0 +1,650 @@
+"""Stability margins of loop transfers: classical, delay and disk margins, and poles
+(SPEC 7.3).
+
+Sign convention
+    ``L`` is the loop transfer in *negative* feedback: the closed loop is stable when the
+    return difference ``I + L`` has a stable inverse. A loop broken at a plant input (see
+    :mod:`fahv_analysis.linear.loops`) gives ``G`` from the injected plant input to the
+    applied signal at the same point, and ``L = -G``.
+
+Classical margins (SISO)
+    *Gain crossovers* ``|L(j w)| = 1``; the *phase margin* at a crossover is
+    ``PM = 180 deg + arg L(j w)`` wrapped into (-180, 180]; the reported phase margin is
+    the one of smallest magnitude. *Phase crossovers*: ``L(j w)`` real and negative
+    (including ``w = 0`` when ``L(0) < 0`` and ``w = inf`` when ``D < 0``); each gives a
+    *critical gain* ``k = 1/|L(j w)|`` at which ``k L`` passes through -1. With the
+    nominal closed loop stable, the gain factors that keep it stable form the interval
+    ``(gain_reduction, gain_increase)`` around 1: ``gain_increase`` is the smallest
+    critical gain above 1 (``inf`` if none), ``gain_reduction`` the largest below 1 (0 if
+    none). A *gain reduction margin* (< 1) is the natural margin of a loop that is open-loop
+    unstable (here the pitch loop: the short period is unstable) or whose DC loop gain is
+    huge (the velocity loop): the loop tolerates any gain increase but only so much loss.
+    *Delay margin*: the smallest delay ``tau`` that moves a gain crossover onto -1,
+    ``tau = mod(PM [rad], 2 pi) / w_c``, minimised over the crossovers; 0 if
+    ``|L(j inf)| >= 1``; ``inf`` if there is no crossover.
+
+Disk margins (SISO and MIMO; Seiler, Packard and Gahinet, "An introduction to disk
+margins", IEEE Control Systems Magazine 40(5), 2020)
+    The loop is perturbed at its input by ``f = (1 + (1 - s) d/2) / (1 - (1 + s) d/2)``
+    with ``|d| < alpha`` (skew ``s``; ``s = 0`` symmetric, the default). The closed loop
+    stays stable for every such perturbation iff ``alpha < alpha_max = 1 / sup_w
+    mu(M(j w))`` with ``M = S + (s - 1)/2 I``, ``S = (I + L)^-1`` (for ``s = 0``,
+    ``M = (S - T)/2``). SISO: ``mu = |M|``. *Loop-at-a-time*: each SISO loop with the
+    other loops closed. *Multiloop*: independent complex perturbations in every channel at
+    once, ``mu`` with respect to diagonal complex ``Delta``; for two channels
+    :func:`mu_upper_bound` evaluates the D-scaling upper bound
+    ``inf_{d > 0} sigma_max(D M D^-1)`` in closed form, and with two complex scalar blocks
+    the upper bound equals ``mu`` (Packard and Doyle, "The complex structured singular
+    value", Automatica 29(1), 1993, section 9: ``2 S + F <= 3``). The disk ``alpha`` is
+    equivalent to the simultaneous gain variations in ``[gain_low, gain_high]`` *or* phase
+    variations ``+-phase`` (formulas in :func:`disk_equivalents`); they are never larger
+    than the classical margins (a disk contains those pure gain and pure phase changes).
+
+All margins assume the nominal closed loop is stable; when it is not, the margin fields
+are ``nan``, ``ok`` is False and ``reason`` says why.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.optimize
+
+from .frequency_grid import FrequencyGrid, StateSpaceData
+
+# ---------------------------------------------------------------------------------------
+# closed loop of a loop transfer
+# ---------------------------------------------------------------------------------------
+
+
+def sensitivity(loop: StateSpaceData) -> StateSpaceData:
+    """Input sensitivity ``S = (I + L)^-1`` of a loop transfer (negative feedback).
+
+    Raises
+    ------
+    ValueError
+        If ``L`` is not square or ``I + D`` is singular (the loop is ill-posed).
+    """
+    A, B, C, D = loop.matrices
+    p, m = loop.shape
+    if p != m:
+        raise ValueError(f"a loop transfer must be square, got {p} x {m}")
+    E = np.eye(m) + D
+    if np.linalg.cond(E) > 1e12:
+        raise ValueError("I + D is singular: the feedback loop is ill-posed")
+    Ei = np.linalg.inv(E)
+    return StateSpaceData(A - B @ Ei @ C, B @ Ei, -Ei @ C, Ei)
+
+
+def closed_loop_poles(loop: StateSpaceData) -> np.ndarray:
+    """Poles of the negative-feedback closed loop of ``L`` [rad/s]."""
+    return sensitivity(loop).poles()
+
+
+@dataclass(frozen=True)
+class PoleSummary:
+    """Closed-loop poles and damping.
+
+    Attributes
+    ----------
+    poles : ndarray
+        All poles [rad/s], sorted by real part (slowest last).
+    stable : bool
+        All poles strictly in the left half plane.
+    slowest : complex
+        Pole of largest real part [rad/s].
+    slowest_damping : float
+        Its damping ratio ``-Re/|s|``.
+    min_damping : float
+        Smallest damping ratio over all poles.
+    min_damping_frequency : float
+        Natural frequency of that pole [rad/s].
+    n_unstable : int
+        Poles with real part >= 0.
+    """
+
+    poles: np.ndarray
+    stable: bool
+    slowest: complex
+    slowest_damping: float
+    min_damping: float
+    min_damping_frequency: float
+    n_unstable: int
+
+
+def damping_ratio(poles: np.ndarray) -> np.ndarray:
+    """Damping ratios ``-Re(s)/|s|`` of poles ``s`` [rad/s] (``nan`` for a pole at 0)."""
+    s = np.asarray(poles, dtype=complex)
+    mag = np.abs(s)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(mag > 0.0, -s.real / np.where(mag > 0, mag, 1.0), np.nan)
+
+
+def pole_summary(poles: np.ndarray) -> PoleSummary:
+    """Summary of closed-loop poles [rad/s] (stability, slowest pole, least damping)."""
+    s = np.asarray(poles, dtype=complex).ravel()
+    if s.size == 0:
+        return PoleSummary(s, True, complex(-np.inf), np.nan, np.nan, np.nan, 0)
+    s = s[np.lexsort((s.imag, -s.real))]
+    zeta = damping_ratio(s)
+    slow = s[np.argmax(s.real)]
+    k = int(np.nanargmin(np.where(np.isnan(zeta), np.inf, zeta)))
+    n_unst = int(np.sum(s.real >= 0.0))
+    return PoleSummary(
+        poles=s,
+        stable=n_unst == 0,
+        slowest=complex(slow),
+        slowest_damping=float(damping_ratio(np.array([slow]))[0]),
+        min_damping=float(zeta[k]),
+        min_damping_frequency=float(abs(s[k])),
+        n_unstable=n_unst,
+    )
+
+
+def _instability_reason(ps: PoleSummary) -> str:
+    p = ps.slowest
+    return (
+        f"closed loop unstable: {ps.n_unstable} pole(s) with Re >= 0, slowest "
+        f"{p.real:.4g}{p.imag:+.4g}j rad/s"
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# classical margins
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ClassicalMargins:
+    """Gain, phase and delay margins of a SISO loop (module docstring).
+
+    Attributes
+    ----------
+    ok : bool
+        The nominal closed loop is stable (the margins are meaningful).
+    reason : str
+        Why not, when not ok; notes otherwise empty.
+    gain_increase : float
+        Smallest destabilising gain factor above 1 (``inf``: any increase is tolerated).
+    gain_increase_frequency : float
+        Its phase-crossover frequency [rad/s] (``nan`` if none; ``inf`` for ``w = inf``).
+    gain_reduction : float
+        Largest destabilising gain factor below 1 (0: any reduction is tolerated).
+    gain_reduction_frequency : float
+        Its phase-crossover frequency [rad/s].
+    phase_margin : float
+        Phase margin of smallest magnitude [deg] (``inf`` without gain crossover).
+    phase_margin_frequency : float
+        Its gain-crossover frequency [rad/s].
+    delay_margin : float
+        Smallest destabilising delay [s].
+    delay_margin_frequency : float
+        The gain crossover that sets it [rad/s].
+    gain_crossovers : tuple of float
+        All gain-crossover frequencies [rad/s].
+    phase_margins : tuple of float
+        Phase margin at each gain crossover [deg].
+    phase_crossovers : tuple of float
+        All frequencies where ``L`` is real and negative [rad/s].
+    critical_gains : tuple of float
+        ``1/|L|`` at each phase crossover.
+    open_loop_unstable_poles : int
+        Poles of ``L`` with Re >= 0 (Nyquist: the closed loop is stable iff ``1 + L``
+        winds ``P`` times counter-clockwise around 0).
+    winding_consistent : bool or None
+        Nyquist bookkeeping: the phase change of ``1 + L(j w)`` over the grid equals
+        ``pi (P - Z) + k pi/2`` (``Z`` unstable closed-loop poles, ``k`` poles of ``L`` at
+        the origin). False flags a grid too coarse to resolve the loop; None: not checked
+        (poles of ``L`` on the imaginary axis away from 0).
+    """
+
+    ok: bool
+    reason: str
+    gain_increase: float
+    gain_increase_frequency: float
+    gain_reduction: float
+    gain_reduction_frequency: float
+    phase_margin: float
+    phase_margin_frequency: float
+    delay_margin: float
+    delay_margin_frequency: float
+    gain_crossovers: tuple[float, ...] = ()
+    phase_margins: tuple[float, ...] = ()
+    phase_crossovers: tuple[float, ...] = ()
+    critical_gains: tuple[float, ...] = ()
+    open_loop_unstable_poles: int = 0
+    winding_consistent: bool | None = None
+
+    @property
+    def gain_increase_db(self) -> float:
+        """``20 log10(gain_increase)`` [dB]."""
+        return _db(self.gain_increase)
+
+    @property
+    def gain_reduction_db(self) -> float:
+        """``20 log10(gain_reduction)`` [dB] (negative)."""
+        return _db(self.gain_reduction)
+
+
+def _db(x: float) -> float:
+    if math.isnan(x):
+        return math.nan
+    if x == 0.0:
+        return -math.inf
+    return 20.0 * math.log10(x)
+
+
+def _scalar_response(loop: StateSpaceData):
+    A, B, C, D = loop.matrices
+    n = loop.n_states
+    eye = np.eye(n)
+    b = B[:, 0].astype(complex)
+    c = C[0]
+    d = complex(D[0, 0])
+
+    def L(w: float) -> complex:
+        if n == 0:
+            return d
+        return complex(c @ np.linalg.solve(1j * w * eye - A, b) + d)
+
+    return L
+
+
+def _roots_between(fun, w: np.ndarray, values: np.ndarray) -> list[float]:
+    """Roots of a real function of frequency bracketed by sign changes of ``values``."""
+    roots = []
+    finite = np.isfinite(values)
+    for k in range(len(w) - 1):
+        a, b = values[k], values[k + 1]
+        if not (finite[k] and finite[k + 1]):
+            continue
+        if a == 0.0:
+            roots.append(float(w[k]))
+        elif a * b < 0.0:
+            try:
+                r = scipy.optimize.brentq(fun, w[k], w[k + 1], xtol=1e-14, rtol=1e-13)
+            except ValueError:
+                continue
+            roots.append(float(r))
+    if len(values) and finite[-1] and values[-1] == 0.0:
+        roots.append(float(w[-1]))
+    return sorted(set(roots))
+
+
+def classical_margins(
+    loop: StateSpaceData, grid: FrequencyGrid | np.ndarray, *, stable: bool | None = None
+) -> ClassicalMargins:
+    """Gain, phase and delay margins of a SISO loop transfer ``L`` (negative feedback).
+
+    Parameters
+    ----------
+    loop : StateSpaceData
+        ``L`` (1 x 1).
+    grid : FrequencyGrid or ndarray
+        Frequencies [rad/s] that bracket the crossovers
+        (:func:`~fahv_analysis.linear.frequency_grid.automatic_frequency_grid`); roots are
+        refined with Brent's method on the exact response.
+    stable : bool, optional
+        Nominal closed-loop stability if known (default: from the poles of ``(1 + L)^-1``).
+
+    Returns
+    -------
+    ClassicalMargins
+    """
+    if loop.shape != (1, 1):
+        raise ValueError(f"classical margins need a SISO loop, got shape {loop.shape}")
+    w = np.asarray(grid.omega if isinstance(grid, FrequencyGrid) else grid, dtype=float)
+    if w.ndim != 1 or w.size < 2 or np.any(np.diff(w) <= 0) or w[0] < 0:
+        raise ValueError("the frequency grid must be increasing, non-negative, >= 2 points")
+    b = loop.balanced()
+    L = _scalar_response(b)
+    d = float(b.D[0, 0])
+    cl_poles = closed_loop_poles(b)
+    ps = pole_summary(cl_poles)
+    is_stable = ps.stable if stable is None else bool(stable)
+    ol_poles = b.poles()
+    p_ol, k_origin, k_axis = _axis_pole_counts(ol_poles)
+    if k_origin and w[0] == 0.0:
+        w = w[1:]  # L(0) is infinite: the integrator's phase does not cross at w = 0
+    Lw = b.response(w)[:, 0, 0]
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logmag = np.log(np.abs(Lw))
+        im_norm = Lw.imag / np.abs(Lw)
+    gc = _roots_between(lambda x: math.log(abs(L(x))), w, logmag)
+    gc = [x for x in gc if x > 0.0]
+    pms = [math.degrees(np.angle(-L(x))) for x in gc]
+
+    pc = _roots_between(lambda x: L(x).imag / abs(L(x)), w, im_norm)
+    crossings: list[tuple[float, float]] = []  # (frequency, critical gain)
+    for x in pc:
+        val = L(x)
+        if val.real < 0.0:
+            crossings.append((x, 1.0 / abs(val)))
+    if w[0] == 0.0 and np.isfinite(Lw[0]) and Lw[0].real < 0.0:
+        crossings = [(0.0, 1.0 / abs(Lw[0]))] + [c for c in crossings if c[0] > 0.0]
+    if d < 0.0:
+        crossings.append((math.inf, 1.0 / abs(d)))
+
+    up = [(k, x) for x, k in crossings if k > 1.0]
+    down = [(k, x) for x, k in crossings if k < 1.0]
+    gi, gi_w = min(up) if up else (math.inf, math.nan)
+    gr, gr_w = max(down) if down else (0.0, math.nan)
+    if pms:
+        j = int(np.argmin(np.abs(pms)))
+        pm, pm_w = pms[j], gc[j]
+        taus = [(math.radians(p) % (2.0 * math.pi)) / x for p, x in zip(pms, gc, strict=True)]
+        jd = int(np.argmin(taus))
+        dm, dm_w = taus[jd], gc[jd]
+    else:
+        pm, pm_w, dm, dm_w = math.inf, math.nan, math.inf, math.nan
+    if abs(d) >= 1.0:
+        dm, dm_w = 0.0, math.inf
+
+    winding_ok = None if k_axis else _winding_consistent(w, Lw, d, p_ol, ps.n_unstable, k_origin)
+    notes = []
+    if winding_ok is False:
+        notes.append("the phase of 1 + L over the grid does not match the pole count")
+    if not is_stable:
+        reason = "; ".join([_instability_reason(ps), *notes])
+        nan = math.nan
+        return ClassicalMargins(
+            False,
+            reason,
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            tuple(gc),
+            tuple(pms),
+            tuple(x for x, _ in crossings),
+            tuple(k for _, k in crossings),
+            p_ol,
+            winding_ok,
+        )
+    return ClassicalMargins(
+        True,
+        "; ".join(notes),
+        float(gi),
+        float(gi_w),
+        float(gr),
+        float(gr_w),
+        float(pm),
+        float(pm_w),
+        float(dm),
+        float(dm_w),
+        tuple(gc),
+        tuple(pms),
+        tuple(x for x, _ in crossings),
+        tuple(k for _, k in crossings),
+        p_ol,
+        winding_ok,
+    )
+
+
+def _axis_pole_counts(poles: np.ndarray, tol: float = 1e-9) -> tuple[int, int, int]:
+    """``(P, k0, k_axis)``: poles with Re > 0 off the axis, poles at the origin, other
+    poles on the imaginary axis (relative tolerance ``tol``)."""
+    s = np.asarray(poles, dtype=complex)
+    scale = max(1.0, float(np.max(np.abs(s)))) if s.size else 1.0
+    on_axis = np.abs(s.real) <= tol * np.maximum(1.0, np.abs(s))
+    at_origin = np.abs(s) <= tol * scale
+    p = int(np.sum((s.real > 0.0) & ~on_axis))
+    k0 = int(np.sum(at_origin))
+    return p, k0, int(np.sum(on_axis)) - k0
+
+
+def _winding_consistent(
+    w: np.ndarray,
+    Lw: np.ndarray,
+    d: float,
+    p_ol: int,
+    z_cl: int,
+    k_origin: int = 0,
+    tol: float = 0.25,
+) -> bool:
+    """Nyquist bookkeeping: with ``1 + L = (1 + D) det(sI - A_cl) / det(sI - A)``, every
+    root off the imaginary axis turns ``arg(j w - s)`` by ``+-pi/2`` over ``w in (0, inf)``,
+    so ``Delta arg(1 + L(j w)) = pi (P - Z) + k pi/2`` (``k`` poles of ``L`` at the origin,
+    whose factors ``j w`` do not turn)."""
+    r = 1.0 + Lw
+    ok = np.isfinite(r)
+    if r.size == 0 or not np.all(ok):
+        return False
+    ph = np.unwrap(np.angle(np.concatenate([r, [1.0 + d]])))
+    expected = (p_ol - z_cl) + 0.5 * k_origin
+    return bool(abs((ph[-1] - ph[0]) / math.pi - expected) < tol)
+
+
+# ---------------------------------------------------------------------------------------
+# mu and disk margins
+# ---------------------------------------------------------------------------------------
+
+
+def mu_upper_bound(M: np.ndarray) -> np.ndarray:
+    """D-scaling upper bound of the structured singular value for diagonal complex
+    uncertainty (one complex scalar per channel): ``inf_{D > 0 diagonal}
+    sigma_max(D M D^-1)``.
+
+    Parameters
+    ----------
+    M : ndarray, shape (..., n, n), complex
+        Matrices (batched over leading dimensions).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The bound. ``n = 1``: ``|M|``. ``n = 2``: closed form; ``det(D M D^-1) = det M``
+        and, for a 2 x 2 matrix, ``sigma_max^2 = (F + sqrt(F^2 - 4 |det|^2)) / 2`` with
+        ``F = ||D M D^-1||_F^2 = |m11|^2 + |m22|^2 + d^2 |m12|^2 + |m21|^2 / d^2``, increasing
+        in ``F``, so the optimal ``d^2 = |m21| / |m12|`` gives
+        ``F* = |m11|^2 + |m22|^2 + 2 |m12 m21|`` (an infimum when ``m12 m21 = 0``). With
+        two complex scalar blocks this bound equals ``mu``. ``n > 2``: numerical
+        minimisation over ``log d`` (a convex problem, Sezginer and Overton 1990), an
+        upper bound of ``mu``.
+    """
+    M = np.asarray(M, dtype=complex)
+    if M.ndim < 2 or M.shape[-1] != M.shape[-2]:
+        raise ValueError(f"mu_upper_bound needs square matrices, got shape {M.shape}")
+    n = M.shape[-1]
+    if n == 1:
+        return np.abs(M[..., 0, 0])
+    if n == 2:
+        a = np.abs(M[..., 0, 0]) ** 2 + np.abs(M[..., 1, 1]) ** 2
+        F = a + 2.0 * np.abs(M[..., 0, 1]) * np.abs(M[..., 1, 0])
+        det = np.abs(M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0])
+        disc = np.sqrt(np.maximum(F * F - 4.0 * det * det, 0.0))
+        return np.sqrt(0.5 * (F + disc))
+    flat = M.reshape(-1, n, n)
+    out = np.array([_mu_upper_numeric(m) for m in flat])
+    return out.reshape(M.shape[:-2])
+
+
+def _mu_upper_numeric(m: np.ndarray) -> float:
+    n = m.shape[0]
+
+    def smax(x):
+        dd = np.exp(np.concatenate([x, [0.0]]))
+        return np.linalg.norm(dd[:, None] * m / dd[None, :], 2)
+
+    # log-scalings bounded to +-40 (d up to 2e17): an infimum approached as some d -> 0
+    # or inf (a zero off-diagonal block) is then matched to e^-40 of the scale
+    res = scipy.optimize.minimize(
+        smax,
+        np.zeros(n - 1),
+        method="Nelder-Mead",
+        bounds=[(-40.0, 40.0)] * (n - 1),
+        options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 4000 * n},
+    )
+    return float(min(res.fun, smax(np.zeros(n - 1))))
+
+
+@dataclass(frozen=True)
+class DiskMargin:
+    """Disk margin of a loop (SISO: loop-at-a-time; MIMO: multiloop).
+
+    Attributes
+    ----------
+    ok : bool
+        Nominal closed loop stable.
+    reason : str
+        Why not.
+    alpha : float
+        Disk size ``alpha_max = 1 / peak`` (``nan`` when not ok).
+    frequency : float
+        Frequency of the critical peak [rad/s] (``inf`` for the high-frequency limit).
+    peak : float
+        ``sup_w mu(S + (skew - 1)/2 I)``.
+    skew : float
+        Skew ``s`` of the disk (0: symmetric).
+    gain_low, gain_high : float
+        Equivalent gain variations tolerated (factors).
+    phase : float
+        Equivalent phase variation tolerated [deg].
+    per_frequency : ndarray
+        ``alpha(w) = 1/mu`` on the grid (for plots).
+    omega : ndarray
+        The grid [rad/s].
+    """
+
+    ok: bool
+    reason: str
+    alpha: float
+    frequency: float
+    peak: float
+    skew: float
+    gain_low: float
+    gain_high: float
+    phase: float
+    per_frequency: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    omega: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+
+    @property
+    def gain_db(self) -> float:
+        """``20 log10(gain_high)`` [dB] (for ``skew = 0`` also ``-20 log10(gain_low)``)."""
+        return _db(self.gain_high)
+
+
+def disk_equivalents(alpha: float, skew: float = 0.0) -> tuple[float, float, float]:
+    """Gain and phase variations contained in the disk ``D(alpha, skew)``.
+
+    The perturbation is ``f = (1 + a d)/(1 - b d)``, ``|d| < alpha``, ``a = (1 - skew)/2``,
+    ``b = (1 + skew)/2``. On the positive real axis ``f`` covers
+    ``((1 - alpha a)/(1 + alpha b), (1 + alpha a)/(1 - alpha b))`` (upper end ``inf`` when
+    ``alpha b >= 1``, lower end 0 when ``alpha a >= 1``); on the unit circle
+    ``f = e^{j theta}`` with ``cos theta >= (2 - alpha^2 (a^2 + b^2)) / (2 + 2 alpha^2 a b)``
+    (``|d(e^{j theta})|`` increases with ``theta``). For ``skew = 0``:
+    ``gain in ((2 - alpha)/(2 + alpha), (2 + alpha)/(2 - alpha))``,
+    ``phase = 2 atan(alpha/2)``.
+
+    Returns
+    -------
+    gain_low, gain_high : float
+        Factors.
+    phase : float
+        Degrees.
+    """
+    if not -1.0 <= skew <= 1.0:
+        raise ValueError(f"skew must lie in [-1, 1], got {skew!r}")
+    if math.isnan(alpha):
+        return math.nan, math.nan, math.nan
+    if alpha < 0.0:
+        raise ValueError(f"alpha must be >= 0, got {alpha!r}")
+    a, b = 0.5 * (1.0 - skew), 0.5 * (1.0 + skew)
+    high = math.inf if alpha * b >= 1.0 else (1.0 + alpha * a) / (1.0 - alpha * b)
+    low = 0.0 if alpha * a >= 1.0 else (1.0 - alpha * a) / (1.0 + alpha * b)
+    if math.isinf(alpha):
+        return low, high, 180.0
+    c = (2.0 - alpha**2 * (a * a + b * b)) / (2.0 + 2.0 * alpha**2 * a * b)
+    phase = math.degrees(math.acos(min(1.0, max(-1.0, c))))
+    return low, high, phase
+
+
+def disk_margin(
+    loop: StateSpaceData,
+    grid: FrequencyGrid | np.ndarray,
+    *,
+    skew: float = 0.0,
+    stable: bool | None = None,
+    refine: int = 3,
+) -> DiskMargin:
+    """Disk margin of a loop transfer ``L`` (negative feedback; module docstring).
+
+    Parameters
+    ----------
+    loop : StateSpaceData
+        ``L``, square. SISO gives the loop-at-a-time margin, MIMO the multiloop margin
+        (simultaneous independent perturbations of every channel).
+    grid : FrequencyGrid or ndarray
+        Frequencies [rad/s]; the largest local peaks (``refine`` of them) are refined by
+        bounded Brent maximisation between their grid neighbours, and the limit
+        ``w -> inf`` is included.
+    skew : float
+        Disk skew in [-1, 1] (0: symmetric).
+    stable : bool, optional
+        Nominal closed-loop stability if known (default: from the sensitivity's poles).
+    refine : int
+        Number of local maxima to refine.
+
+    Returns
+    -------
+    DiskMargin
+    """
+    if not -1.0 <= skew <= 1.0:
+        raise ValueError(f"skew must lie in [-1, 1], got {skew!r}")
+    w = np.asarray(grid.omega if isinstance(grid, FrequencyGrid) else grid, dtype=float)
+    if w.ndim != 1 or w.size < 2 or np.any(np.diff(w) <= 0) or w[0] < 0:
+        raise ValueError("the frequency grid must be increasing, non-negative, >= 2 points")
+    if w[0] == 0.0 and _axis_pole_counts(loop.poles())[1]:
+        w = w[1:]  # L(0) infinite; S(0) is its limit, approached by the grid
+    S = sensitivity(loop.balanced())
+    n = loop.shape[0]
+    M = StateSpaceData(S.A, S.B, S.C, S.D + 0.5 * (skew - 1.0) * np.eye(n))
+    ps = pole_summary(S.poles())
+    is_stable = ps.stable if stable is None else bool(stable)
+    Mw = M.response(w)
+    mu = mu_upper_bound(Mw)
+    mu_inf = float(mu_upper_bound(M.D))
+    best_mu, best_w = mu_inf, math.inf
+    finite = np.isfinite(mu)
+    if np.any(finite):
+        k = int(np.nanargmax(np.where(finite, mu, -np.inf)))
+        if mu[k] > best_mu:
+            best_mu, best_w = float(mu[k]), float(w[k])
+        # refine the largest local maxima
+        interior = np.flatnonzero(
+            (mu[1:-1] >= mu[:-2]) & (mu[1:-1] >= mu[2:]) & finite[1:-1] & finite[:-2] & finite[2:]
+        )
+        peaks = interior + 1
+        if mu[0] >= mu[1]:
+            peaks = np.concatenate([[0], peaks])
+        peaks = peaks[np.argsort(-mu[peaks])][:refine]
+
+        def neg_mu(x: float) -> float:
+            return -float(mu_upper_bound(M.response_at(1j * x)))
+
+        for kk in peaks:
+            lo, hi = w[max(kk - 1, 0)], w[min(kk + 1, len(w) - 1)]
+            if hi <= lo:
+                continue
+            res = scipy.optimize.minimize_scalar(
+                neg_mu, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi}
+            )
+            if -res.fun > best_mu:
+                best_mu, best_w = float(-res.fun), float(res.x)
+    with np.errstate(divide="ignore"):
+        alpha_w = 1.0 / mu
+    if not is_stable:
+        nan = math.nan
+        return DiskMargin(
+            False, _instability_reason(ps), nan, nan, nan, skew, nan, nan, nan, alpha_w, w
+        )
+    alpha = math.inf if best_mu == 0.0 else 1.0 / best_mu
+    lo_g, hi_g, ph = disk_equivalents(alpha, skew)
+    return DiskMargin(True, "", alpha, best_w, best_mu, skew, lo_g, hi_g, ph, alpha_w, w)
