@@ -601,8 +601,8 @@ def disk_margin(
     w = np.asarray(grid.omega if isinstance(grid, FrequencyGrid) else grid, dtype=float)
     if w.ndim != 1 or w.size < 2 or np.any(np.diff(w) <= 0) or w[0] < 0:
         raise ValueError("the frequency grid must be increasing, non-negative, >= 2 points")
-    if w[0] == 0.0 and _axis_pole_counts(loop.poles())[1]:
-        w = w[1:]  # L(0) infinite; S(0) is its limit, approached by the grid
+    # S is evaluated from its own (closed-loop) realization: finite at w = 0 even when L
+    # has an integrator
     S = sensitivity(loop.balanced())
     n = loop.shape[0]
     M = StateSpaceData(S.A, S.B, S.C, S.D + 0.5 * (skew - 1.0) * np.eye(n))

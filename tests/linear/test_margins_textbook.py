@@ -137,7 +137,7 @@ def test_high_frequency_gain_above_one_leaves_no_delay_margin():
 
 def test_python_control_disk_margins_agree_on_the_same_grid():
     L = _integrator_pade(2.0, 0.3)
-    grid = automatic_frequency_grid({"L": L}).omega[1:]  # python-control cannot take L(0)
+    grid = automatic_frequency_grid({"L": L}).omega
     dm = disk_margin(L, grid)
     alpha_pc, _, _ = control.disk_margins(control.ss(*L.matrices), grid)
     # ours refines the peak between grid points: never larger, and close
