@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from fahv_analysis.model import (
@@ -175,14 +175,29 @@ def _central_jacobian(x, u, p):
     return J[:, :n], J[:, n:]
 
 
+# a corner of the admissible box where d alpha'/d phi (4.8e-6) is tiny next to the terms
+# of alpha' = Q - gamma' (~0.17): the central difference with h = 1e-6 carries a rounding
+# error of ~1e-16 * 0.17 / 1e-6, about 1e-6 of the row's largest entry
+_ROUNDING_CORNER = (
+    np.array([7.5e3, 1.35e5, 5.24e-2, -2.1825e-2, 1.746e-1, 2.0, 2.0, 2.0, 20.0, 20.0, 20.0]),
+    np.array([0.1, -0.3491]),
+)
+
+
+@example(x=_ROUNDING_CORNER[0], u=_ROUNDING_CORNER[1])
 @given(x=admissible_states(), u=admissible_inputs())
 def test_jacobians_agree_with_central_differences(packed, x, u):
     A, B = cfm_jacobians(x, u, packed)
     Ac, Bc = _central_jacobian(x, u, packed)
-    # relative to the size of each row's entries (central differences carry ~1e-9 rel noise)
-    for exact, approx in ((A, Ac), (B, Bc)):
+    # relative to the size of each row's entries, plus the rounding error of the central
+    # difference, ~ u |f| / h (u = 1.1e-16; allowance 1e-13 |f| / h)
+    f = np.abs(cfm_rhs(x, u, packed))[:, None]
+    h = 1e-5 * np.maximum(np.abs(np.concatenate([x, u])), 1e-3)[None, :]
+    rounding = 1e-13 * f / h
+    n = len(x)
+    for exact, approx, r in ((A, Ac, rounding[:, :n]), (B, Bc, rounding[:, n:])):
         scale = np.maximum(np.abs(exact).max(axis=1, keepdims=True), 1e-12)
-        assert np.max(np.abs(exact - approx) / scale) < 1e-6
+        assert np.all(np.abs(exact - approx) <= 1e-6 * scale + r)
 
 
 def test_jacobians_batched_shape(packed, nominal_trim):
