@@ -456,11 +456,24 @@ def mu_upper_bound(M: np.ndarray) -> np.ndarray:
     if n == 1:
         return np.abs(M[..., 0, 0])
     if n == 2:
-        a = np.abs(M[..., 0, 0]) ** 2 + np.abs(M[..., 1, 1]) ** 2
-        F = a + 2.0 * np.abs(M[..., 0, 1]) * np.abs(M[..., 1, 0])
-        det = np.abs(M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0])
-        disc = np.sqrt(np.maximum(F * F - 4.0 * det * det, 0.0))
-        return np.sqrt(0.5 * (F + disc))
+        # the optimally scaled matrix (|n12| = |n21| = sqrt|m12 m21|) and its largest
+        # singular value by SVD (the closed form of the docstring loses ~sqrt(u) of
+        # relative accuracy near a double singular value); with m12 m21 = 0 the infimum
+        # is the limit d -> 0 or inf, max(|m11|, |m22|)
+        b, c = np.abs(M[..., 0, 1]), np.abs(M[..., 1, 0])
+        coupled = (b > 0.0) & (c > 0.0)
+        r = np.sqrt(b) * np.sqrt(c)  # |n12| = |n21|, without forming d (no overflow)
+        N = M.copy()
+        N[..., 0, 1] = np.exp(1j * np.angle(M[..., 0, 1])) * r
+        N[..., 1, 0] = np.exp(1j * np.angle(M[..., 1, 0])) * r
+        # normalised by the power of two of the largest entry (exact; LAPACK's SVD is not
+        # robust to subnormal entries)
+        _, e = np.frexp(np.max(np.abs(N), axis=(-2, -1)))
+        e4 = e[..., None, None]
+        Nn = np.ldexp(N.real, -e4) + 1j * np.ldexp(N.imag, -e4)
+        smax = np.ldexp(np.linalg.svd(Nn, compute_uv=False)[..., 0], e)
+        diag = np.maximum(np.abs(M[..., 0, 0]), np.abs(M[..., 1, 1]))
+        return np.where(coupled, smax, diag)
     flat = M.reshape(-1, n, n)
     out = np.array([_mu_upper_numeric(m) for m in flat])
     return out.reshape(M.shape[:-2])
@@ -539,7 +552,9 @@ def disk_equivalents(alpha: float, skew: float = 0.0) -> tuple[float, float, flo
     ``((1 - alpha a)/(1 + alpha b), (1 + alpha a)/(1 - alpha b))`` (upper end ``inf`` when
     ``alpha b >= 1``, lower end 0 when ``alpha a >= 1``); on the unit circle
     ``f = e^{j theta}`` with ``cos theta >= (2 - alpha^2 (a^2 + b^2)) / (2 + 2 alpha^2 a b)``
-    (``|d(e^{j theta})|`` increases with ``theta``). For ``skew = 0``:
+    (``|d(e^{j theta})|`` increases with ``theta``), that is
+    ``theta <= 2 atan(alpha / sqrt(4 - alpha^2 skew^2))`` (180 deg when
+    ``alpha |skew| >= 2``). For ``skew = 0``:
     ``gain in ((2 - alpha)/(2 + alpha), (2 + alpha)/(2 - alpha))``,
     ``phase = 2 atan(alpha/2)``.
 
@@ -561,8 +576,9 @@ def disk_equivalents(alpha: float, skew: float = 0.0) -> tuple[float, float, flo
     low = 0.0 if alpha * a >= 1.0 else (1.0 - alpha * a) / (1.0 + alpha * b)
     if math.isinf(alpha):
         return low, high, 180.0
-    c = (2.0 - alpha**2 * (a * a + b * b)) / (2.0 + 2.0 * alpha**2 * a * b)
-    phase = math.degrees(math.acos(min(1.0, max(-1.0, c))))
+    # with a + b = 1: tan(theta/2) = alpha / sqrt(4 - alpha^2 skew^2) (no cancellation)
+    q = 4.0 - (alpha * skew) ** 2
+    phase = 180.0 if q <= 0.0 else math.degrees(2.0 * math.atan(alpha / math.sqrt(q)))
     return low, high, phase
 
 

@@ -54,8 +54,9 @@ def test_bound_is_invariant_under_diagonal_scaling_and_bracketed(M, d):
     D = np.diag([np.exp(d), 1.0])
     assert float(mu_upper_bound(D @ M @ np.linalg.inv(D))) == pytest.approx(mu, rel=1e-9, abs=1e-12)
     # rho(M) <= mu <= sigma_max(M), and mu >= max |m_ii| (diagonal perturbations)
+    # (eigenvalues of a nearly defective matrix are computed to ~sqrt(eps) |M| only)
     rho = max(abs(np.linalg.eigvals(M)))
-    assert rho <= mu * (1 + 1e-9) + 1e-12
+    assert rho <= mu * (1 + 1e-9) + 1e-7 * np.linalg.norm(M, 2)
     assert mu <= np.linalg.norm(M, 2) * (1 + 1e-9) + 1e-12
     assert max(abs(M[0, 0]), abs(M[1, 1])) <= mu * (1 + 1e-9) + 1e-12
 
