@@ -140,7 +140,16 @@ def margin_map_figure(run: MarginsRun, quantity: MapQuantity, title: str = "") -
 def save_margin_maps(
     run: MarginsRun, out_dir: str | Path, formats: tuple[str, ...] = ("png", "svg")
 ) -> dict[str, Path]:
-    """Write every map of :data:`QUANTITIES` as ``map_<column>.<fmt>`` in ``out_dir``.
+    """Write every map of :data:`QUANTITIES` as ``map_<column>.<fmt>``.
+
+    Parameters
+    ----------
+    run : MarginsRun
+        An envelope run.
+    out_dir : str or Path
+        Directory.
+    formats : tuple of str
+        File formats (matplotlib names).
 
     Returns
     -------

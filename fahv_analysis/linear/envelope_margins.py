@@ -286,8 +286,28 @@ def run_key(
     gamma: float,
     options: MarginOptions,
 ) -> str:
-    """SHA-256 identifying a run: parameter and gain values, design, grid, flight-path
-    angle, analysis options, package and record-format versions."""
+    """SHA-256 identifying a run (the cache key of its part file).
+
+    Parameters
+    ----------
+    params : ParameterSet
+        Vehicle parameters (their values and provenance enter, not the file name).
+    gains : GainSet
+        Controller gains.
+    design : str
+        Controller design.
+    grid : (int, int)
+        Grid size.
+    gamma : float
+        Flight-path angle [rad].
+    options : MarginOptions
+        Analysis options.
+
+    Returns
+    -------
+    str
+        Hex digest over these and the package and record-format versions.
+    """
     doc = {
         "params": parameters_to_mapping(params),
         "gains": gains_to_mapping(gains),
@@ -303,7 +323,15 @@ def run_key(
 
 
 def part_file(out_dir: str | Path, key: str) -> Path:
-    """The part file of a run in ``out_dir``."""
+    """The part file of a run.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output directory of the run.
+    key : str
+        Run key (:func:`run_key`).
+    """
     return Path(out_dir) / f"{TABLE_STEM}-{key[:16]}.part.jsonl"
 
 

@@ -135,7 +135,20 @@ class LoopSet:
 
 def loop_transfers(cl: ClosedLoop, op: OperatingPoint) -> LoopSet:
     """The three loop transfers (``phi``, ``delta_e``, ``multiloop``) at an operating
-    point, with the unbroken closed loop and the pole consistency check."""
+    point, with the unbroken closed loop and the pole consistency check.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        Built with ``reference="external"``.
+    op : OperatingPoint
+        A closed-loop operating point of ``cl``.
+
+    Raises
+    ------
+    RuntimeError
+        If a loop model does not have the closed loop's states (the reductions differ).
+    """
     from .margins import closed_loop_poles
 
     loops = {name: loop_transfer(cl, op, name) for name in LOOPS}
@@ -169,6 +182,13 @@ def loop_at_a_time(loop: StateSpaceData, channel: int) -> StateSpaceData:
 
     For two channels this is ``L_ii - L_ij (1 + L_jj)^-1 L_ji``; with ``L`` from
     :func:`loop_transfer` (``"multiloop"``) it equals the loop broken at that input alone.
+
+    Parameters
+    ----------
+    loop : StateSpaceData
+        A square MIMO loop transfer (negative-feedback convention).
+    channel : int
+        Index of the channel left open.
     """
     A, B, C, D = loop.matrices
     m = loop.shape[0]

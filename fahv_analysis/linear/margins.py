@@ -558,6 +558,13 @@ def disk_equivalents(alpha: float, skew: float = 0.0) -> tuple[float, float, flo
     ``gain in ((2 - alpha)/(2 + alpha), (2 + alpha)/(2 - alpha))``,
     ``phase = 2 atan(alpha/2)``.
 
+    Parameters
+    ----------
+    alpha : float
+        Disk size (>= 0; ``nan`` passes through).
+    skew : float
+        Disk skew in [-1, 1].
+
     Returns
     -------
     gain_low, gain_high : float
