@@ -387,6 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--design",
         choices=["constrained", "constrained-linear", "unconstrained"],
         default="constrained",
+        help="controller design (SPEC 4 item 7; default constrained)",
     )
     _gains_arg(p)
     p.add_argument(
