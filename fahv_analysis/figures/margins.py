@@ -125,7 +125,7 @@ def margin_map_figure(run: MarginsRun, quantity: MapQuantity, title: str = "") -
         ax.set_title(loop if loop != "multiloop" else "multiloop (both inputs)")
         ax.set_xlabel("V [ft/s]")
     axes[0].set_ylabel("h [kft]")
-    if mesh is not None:
+    if mesh is not None and finite.size:
         fig.colorbar(mesh, ax=list(axes), label=quantity.label, shrink=0.9)
     present = sorted(set(status.ravel().tolist()) & set(STATUS_COLOURS))
     handles = [_patch(STATUS_COLOURS[s], s) for s in present]
