@@ -45,12 +45,15 @@ class MapQuantity:
         Panels.
     log : bool
         Colour scale in log10 of the value.
+    per_loop : bool
+        False for closed-loop quantities (the same in every loop's rows): one panel.
     """
 
     column: str
     label: str
     loops: tuple[str, ...]
     log: bool = False
+    per_loop: bool = True
 
 
 ALL_LOOPS = ("phi", "delta_e", "multiloop")
@@ -64,9 +67,13 @@ QUANTITIES = (
     MapQuantity("gm_increase_db", "gain increase margin [dB]", SISO),
     MapQuantity("pm_deg", "phase margin [deg]", SISO),
     MapQuantity("delay_margin_s", "log10 delay margin [s]", SISO, log=True),
-    MapQuantity("slowest_pole_real", "slowest closed-loop pole, real part [1/s]", ("phi",)),
-    MapQuantity("min_damping", "least damping ratio of the closed loop [-]", ("phi",)),
-    MapQuantity("z_h_ft", "steady altitude offset z_h [ft]", ("phi",)),
+    MapQuantity(
+        "slowest_pole_real", "slowest closed-loop pole, real part [1/s]", ("phi",), per_loop=False
+    ),
+    MapQuantity(
+        "min_damping", "least damping ratio of the closed loop [-]", ("phi",), per_loop=False
+    ),
+    MapQuantity("z_h_ft", "steady altitude offset z_h [ft]", ("phi",), per_loop=False),
 )
 
 
@@ -122,7 +129,10 @@ def margin_map_figure(run: MarginsRun, quantity: MapQuantity, title: str = "") -
                 shading="nearest",
                 cmap=ListedColormap([INF_COLOUR]),
             )
-        ax.set_title(loop if loop != "multiloop" else "multiloop (both inputs)")
+        if not quantity.per_loop:
+            ax.set_title("closed loop")
+        else:
+            ax.set_title(loop if loop != "multiloop" else "multiloop (both inputs)")
         ax.set_xlabel("V [ft/s]")
     axes[0].set_ylabel("h [kft]")
     if mesh is not None and finite.size:
