@@ -233,19 +233,25 @@ def _damped_newton(residual, jacobian, z0, max_iter: int = 60):
     recover from overshoot), then, if that does not converge, a backtracking line search
     on the 2-norm of the residual."""
     z = np.array(z0, dtype=float)
+    best_z, best = z, np.inf
+    prev = np.inf
     for _ in range(max_iter):
         r = residual(z).real
         if not np.all(np.isfinite(r)):
             break
-        if np.max(np.abs(r)) < 1e-14:
-            return z
+        norm = float(np.max(np.abs(r)))
+        if norm < best:
+            best_z, best = z, norm
+        # converged to the rounding floor: tiny, or no longer decreasing once small
+        if norm < 1e-14 or (norm < 1e-8 and norm > 0.5 * prev):
+            return best_z
+        prev = norm
         try:
             z = z - np.linalg.solve(jacobian(z), r)
         except np.linalg.LinAlgError:
             break
-    r_full = residual(z).real if np.all(np.isfinite(z)) else np.full(len(z0), np.inf)
-    if np.all(np.isfinite(r_full)) and np.max(np.abs(r_full)) < 1e-12:
-        return z
+    if best < 1e-8:
+        return best_z
     z = np.array(z0, dtype=float)
     r = residual(z).real
     norm = np.linalg.norm(r)  # 2-norm: the Newton direction descends on it
