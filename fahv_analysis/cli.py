@@ -241,6 +241,246 @@ def cmd_diagram(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# verify
+# ---------------------------------------------------------------------------------------
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+    return vals
+
+
+def _peaks(text: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        if not sep:
+            raise argparse.ArgumentTypeError(f"peaks look like z_V=1.2,z_h=40, got {text!r}")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"peak {name!r}: {value!r} is not a number") from exc
+    return out
+
+
+def _recheck(args: argparse.Namespace) -> int:
+    # no cvxpy here: the recheck is solver-free
+    from verification.certificates import recheck_certificate_file
+
+    res = recheck_certificate_file(args.recheck)
+    if args.json:
+        print(
+            json.dumps(
+                to_jsonable(
+                    {
+                        "path": res.path,
+                        "status": res.status,
+                        "kind": res.kind,
+                        "reason": res.reason,
+                        "claims": res.claims,
+                    }
+                ),
+                indent=2,
+            )
+        )
+    elif res.ok:
+        claims = ", ".join(f"{k} = {v}" for k, v in res.claims.items())
+        print(f"{res.path}: {res.kind} certificate holds ({claims})")
+    if res.status == "fails":
+        raise CommandFailed(res.reason)
+    if res.status == "invalid":
+        raise ValueError(res.reason)
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    """``fahv verify``: certificates at the nominal trim (and a grid), or a recheck."""
+    if args.recheck is not None:
+        return _recheck(args)
+    from verification.certificates import (
+        ellipsoid_document,
+        lyapunov_document,
+        write_certificate,
+    )
+    from verification.pipeline import default_rbf_errors, verify_grid, verify_nominal
+
+    from .params import parameter_hash
+
+    params = _load(args)
+    gains = _gains(args)
+    out = _out(args, "verify")
+    designs = (
+        ["constrained", "constrained-linear", "unconstrained"]
+        if args.design == "all"
+        else [args.design]
+    )
+    meta_base = {
+        "params": params.name,
+        "params_hash": parameter_hash(params),
+        "gains": gains.name,
+        "point": {
+            "V_ftps": params.nominal.V,
+            "h_ft": params.nominal.h,
+            "gamma_rad": params.nominal.gamma,
+        },
+    }
+    rbf = default_rbf_errors(params, gains, n_validation=args.rbf_samples)
+    write_json(rbf.summary(), out / "rbf_error.json")
+    summary: dict[str, Any] = {
+        "rbf_error": {
+            k: {"delta_m": f.delta_m, "w_norm": f.w_norm, "unit": f.unit}
+            for k, f in rbf.fits.items()
+        },
+        "designs": {},
+        "files": [str(out / "rbf_error.json")],
+    }
+    failures = []
+    for design in designs:
+        nv = verify_nominal(
+            design,
+            params,
+            gains,
+            rbf,
+            flexible_deviation=args.eta_bounds,
+            c_alpha=args.c_alpha,
+            c_Q=args.c_Q,
+            peaks=args.peaks,
+        )
+        meta = meta_base | {"design": design}
+        if nv.lyapunov is not None and nv.lyapunov.ok:
+            path = out / f"lyapunov_{design}_nominal.json"
+            write_certificate(
+                lyapunov_document(
+                    nv.lyapunov,
+                    meta | {"removed_states": nv.point.model.removed if nv.point.model else {}},
+                ),
+                path,
+            )
+            summary["files"].append(str(path))
+        if nv.ellipsoid is not None:
+            for ell in nv.ellipsoid.ellipsoids:
+                path = out / f"ellipsoid_{design}_nominal_{ell.optimized_for}.json"
+                write_certificate(
+                    ellipsoid_document(
+                        nv.ellipsoid,
+                        ell,
+                        meta
+                        | {"disturbance_notes": nv.disturbance.notes if nv.disturbance else []},
+                    ),
+                    path,
+                )
+                summary["files"].append(str(path))
+        summary["designs"][design] = nv.summary()
+        if not nv.ok:
+            failures.append(f"{design}: {nv.reason}")
+        if not args.json:
+            _print_nominal(nv)
+        if args.grid is not None:
+            gv = verify_grid(design, params, gains, *args.grid)
+            gdir = ensure_dir(out / f"grid_{design}")
+            files = []
+            for idx, cert in gv.certificates.items():
+                if cert.ok:
+                    pt = next(p for p in gv.models.points if p.index == idx)
+                    m = meta | {"point": {"V_ftps": pt.V, "h_ft": pt.h}, "grid_index": list(idx)}
+                    files.append(
+                        write_certificate(
+                            lyapunov_document(cert, m), gdir / f"lyapunov_{pt.name}.json"
+                        )
+                    )
+            for k, reg in enumerate(gv.regions.regions):
+                members = [list(p) for p in gv.regions.members[k]]
+                files.append(
+                    write_certificate(
+                        lyapunov_document(reg, meta | {"grid_members": members}),
+                        gdir / f"cqlf_region_{k}.json",
+                    )
+                )
+            from verification.figures import region_map_figure
+
+            from .figures import save_figure
+
+            fig = region_map_figure(
+                gv.regions,
+                f"{design}, {params.name}, gains {gains.name}",
+                {i: c.eps for i, c in gv.certificates.items() if c.ok},
+            )
+            files += save_figure(fig, gdir / "cqlf_regions", ("png", "svg"))
+            write_json(gv.summary(), gdir / "grid_summary.json")
+            files.append(gdir / "grid_summary.json")
+            summary["designs"][design]["grid"] = gv.regions.summary() | {
+                "not_trimmed_or_no_model": {p.name: p.reason for p in gv.models.points if not p.ok},
+                "points_certified": sum(1 for c in gv.certificates.values() if c.ok),
+            }
+            summary["files"] += [str(f) for f in files]
+            if not args.json:
+                g = summary["designs"][design]["grid"]
+                print(
+                    f"  grid {args.grid[0]}x{args.grid[1]}: "
+                    f"{g['points_with_model']} points with a model, "
+                    f"{g['points_certified']} certified, CQLF regions of sizes {g['regions']}"
+                    f" ({g['points_without_model']} points without a model, reasons in "
+                    f"{gdir / 'grid_summary.json'})"
+                )
+    write_json(summary, out / "verify_summary.json")
+    summary["files"].append(str(out / "verify_summary.json"))
+    if args.json:
+        print(json.dumps(to_jsonable(summary), indent=2))
+    else:
+        print(f"wrote {len(summary['files'])} files under {out}")
+    if failures:
+        raise CommandFailed("; ".join(failures))
+    return 0
+
+
+def _print_nominal(nv) -> None:
+    print(f"{nv.design} at the nominal trim (V = {nv.point.V:g} ft/s, h = {nv.point.h:g} ft):")
+    if not nv.point.ok:
+        print(f"  no model: {nv.point.reason}")
+        return
+    lc = nv.lyapunov
+    if lc is not None:
+        status = "certified" if lc.ok else f"NOT certified: {lc.reason}"
+        print(
+            f"  decay certificate: eps = {lc.eps:.6g} 1/s vs -max Re lambda = "
+            f"{min(lc.spectral_decay_rates):.6g} 1/s ({status})"
+        )
+    el = nv.ellipsoid
+    if el is not None:
+        ins = ", ".join(f"{n} <= {w:.4g}" for n, w in zip(el.input_names, el.wbar, strict=True))
+        print(f"  invariant ellipsoid ({el.norm}, w: {ins}):")
+        for name, b in el.bounds.items():
+            off = nv.point.offsets.get(name, 0.0)
+            print(f"    |{name} - ({off:.4g})| <= {b:.6g}")
+        if not el.ok:
+            print(f"    NOT verified: {el.reason}")
+    pb = nv.paper
+    if pb is not None:
+        held = [c.name for c in pb.conditions if c.holds]
+        failed = [c.name for c in pb.conditions if not c.holds]
+        print(
+            f"  paper's bound (88), (91): eps = {pb.eps:.4g} (limited by {pb.eps_limiting}), "
+            f"C = {pb.C:.6g}, sqrt(C/eps) = {pb.sqrt_C_over_eps:.6g}"
+        )
+        print(f"    gain conditions hold: {held}; fail: {failed or 'none'}")
+    for c in nv.ellipsoid_vs_peaks:
+        print(
+            f"    ellipsoid vs simulated peak of {c.output}: {c.absolute_bound:.4g} vs "
+            f"{c.peak:.4g}: {c.verdict}"
+        )
+    for c in nv.paper_vs_peaks:
+        print(
+            f"    paper's bound vs simulated peak of {c.output}: bound / peak = "
+            f"{c.conservatism:.3g} ({'holds' if c.holds else 'violated'})"
+        )
+    for n in nv.notes:
+        print(f"  note: {n}")
+
+
+# ---------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------
 
@@ -309,6 +549,62 @@ def build_parser() -> argparse.ArgumentParser:
     _gains_arg(p)
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_diagram)
+
+    p = sub.add_parser(
+        "verify",
+        help="Lyapunov certificates, ultimate bounds and the paper's bound",
+        description="Certify the linearized closed loop at the nominal trim (Lyapunov decay "
+        "rate eps [1/s], invariant ellipsoid bounds on z_V [ft/s], z_h [ft], S_gamma [rad] "
+        "for unknown inputs of the size of the RBF errors [ft/s^2, rad/s, rad/s^2]), "
+        "evaluate the paper's bound (88), (91), optionally over an envelope grid "
+        "(per-point certificates and regions with a common Lyapunov function), and write "
+        "the certificates as JSON. --recheck FILE re-verifies a stored certificate without "
+        "any solver (exit 0 holds, 1 does not hold, 2 unreadable or tampered).",
+    )
+    p.add_argument(
+        "--design",
+        choices=["constrained", "constrained-linear", "unconstrained", "all"],
+        default="constrained",
+    )
+    _gains_arg(p)
+    p.add_argument(
+        "--grid",
+        type=_grid,
+        default=None,
+        metavar="NVxNH",
+        help="also certify an envelope grid (V points x h points over Table 1)",
+    )
+    p.add_argument(
+        "--recheck", metavar="FILE", default=None, help="re-verify a stored certificate file"
+    )
+    p.add_argument(
+        "--eta-bounds",
+        type=_float_list,
+        default=None,
+        metavar="E1,E2,E3[,D1,D2,D3]",
+        help="simulated bounds of |eta_i - eta_i*| [-] (and |eta_i'| [1/s]): flexible modes "
+        "become a bounded perturbation of the rigid loop (default: kept in the model)",
+    )
+    p.add_argument(
+        "--c-alpha", type=float, default=None, help="bound of |d alpha_d_bar/dt| [rad/s^2]"
+    )
+    p.add_argument("--c-Q", type=float, default=None, help="bound of |d Q_d_bar/dt| [rad/s^3]")
+    p.add_argument(
+        "--peaks",
+        type=_peaks,
+        default=None,
+        metavar="z_V=..,z_h=..,S_gamma=..",
+        help="simulated peaks max|z_V| [ft/s], max|z_h| [ft], max|S_gamma| [rad] to compare",
+    )
+    p.add_argument(
+        "--rbf-samples",
+        type=int,
+        default=200_000,
+        metavar="N",
+        help="validation samples of the RBF error estimate (default 200000)",
+    )
+    _common(p, json_flag=True)
+    p.set_defaults(func=cmd_verify)
 
     return parser
 
