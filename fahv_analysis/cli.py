@@ -327,7 +327,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
             "gamma_rad": params.nominal.gamma,
         },
     }
-    rbf = default_rbf_errors(params, gains, n_validation=args.rbf_samples)
+    rbf = default_rbf_errors(
+        params, gains, n_validation=args.rbf_samples, corridor=args.rbf_corridor
+    )
     write_json(rbf.summary(), out / "rbf_error.json")
     summary: dict[str, Any] = {
         "rbf_error": {
@@ -454,7 +456,11 @@ def _print_nominal(nv) -> None:
         print(f"  invariant ellipsoid ({el.norm}, w: {ins}):")
         for name, b in el.bounds.items():
             off = nv.point.offsets.get(name, 0.0)
-            print(f"    |{name} - ({off:.4g})| <= {b:.6g}")
+            ref = el.worst_case.get(name)
+            extra = f"  (worst case of the linear model {ref:.4g}: bound / worst = " + (
+                f"{b / ref:.3g})" if ref else "n/a)"
+            )
+            print(f"    |{name} - ({off:.4g})| <= {b:.6g}{extra if ref is not None else ''}")
         if not el.ok:
             print(f"    NOT verified: {el.reason}")
     pb = nv.paper
@@ -602,6 +608,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=200_000,
         metavar="N",
         help="validation samples of the RBF error estimate (default 200000)",
+    )
+    p.add_argument(
+        "--rbf-corridor",
+        action="store_true",
+        help="sample the RBF error only inside the qbar/Mach corridor (200-2200 psf, "
+        "Mach 7-12) instead of the whole admissible box of Table 1",
     )
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_verify)

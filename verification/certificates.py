@@ -110,7 +110,13 @@ def _plain(obj: Any, where: str = "") -> Any:
 
 
 def canonical_json(doc: Mapping[str, Any]) -> str:
-    """The canonical text the digest is taken of (sorted keys, no whitespace)."""
+    """The canonical text the digest is taken of (sorted keys, no whitespace).
+
+    Parameters
+    ----------
+    doc : mapping
+        JSON-ready data.
+    """
     return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
@@ -151,6 +157,13 @@ def _document(
 def lyapunov_document(cert: Any, metadata: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The file content of a verified :class:`~verification.lyapunov.LyapunovCertificate`.
 
+    Parameters
+    ----------
+    cert : LyapunovCertificate
+        One matrix (``lyapunov-decay``) or several (``common-lyapunov``).
+    metadata : mapping, optional
+        Extra metadata (point, design, gain and parameter sets ...).
+
     Raises
     ------
     ValueError
@@ -182,8 +195,17 @@ def lyapunov_document(cert: Any, metadata: Mapping[str, Any] | None = None) -> d
 def ellipsoid_document(
     result: Any, ellipsoid: Any, metadata: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
-    """The file content of one verified ellipsoid of an
-    :class:`~verification.ellipsoid.EllipsoidResult`."""
+    """The file content of one verified ellipsoid of an ellipsoid result.
+
+    Parameters
+    ----------
+    result : EllipsoidResult
+        :class:`~verification.ellipsoid.EllipsoidResult` (the model, inputs, outputs).
+    ellipsoid : EllipsoidCertificate
+        One of ``result.ellipsoids``.
+    metadata : mapping, optional
+        Extra metadata.
+    """
     if not ellipsoid.check.ok:
         raise ValueError("ellipsoid is not verified")
     meta = {
@@ -222,8 +244,15 @@ def ellipsoid_document(
 
 
 def write_certificate(doc: Mapping[str, Any], path: str | Path) -> Path:
-    """Write a certificate document as indented JSON (atomically: temporary file, then
-    rename). The digest is re-verified before writing."""
+    """Write a certificate document as indented JSON, atomically (temporary file, then
+    rename); the digest is re-verified before writing.
+
+    Parameters
+    ----------
+    doc : mapping
+        From :func:`lyapunov_document` or :func:`ellipsoid_document`.
+    path : str or Path
+    """
     path = Path(path)
     if doc.get("integrity", {}).get("digest") != digest(doc):
         raise ValueError("certificate document's digest does not match its content")
@@ -246,6 +275,10 @@ def write_certificate(doc: Mapping[str, Any], path: str | Path) -> Path:
 
 def read_certificate(path: str | Path) -> dict[str, Any]:
     """Read a certificate file and check its format and integrity digest.
+
+    Parameters
+    ----------
+    path : str or Path
 
     Raises
     ------

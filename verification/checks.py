@@ -75,7 +75,20 @@ def as_square(name: str, X, n: int | None = None) -> np.ndarray:
 
 
 def as_matrix(name: str, X, rows: int | None = None, cols: int | None = None) -> np.ndarray:
-    """``X`` as a finite float 2-D array with the given number of rows / columns."""
+    """``X`` as a finite float 2-D array with the given number of rows / columns.
+
+    Parameters
+    ----------
+    name : str
+        Label used in error messages.
+    X : array_like
+    rows, cols : int, optional
+        Required shape.
+
+    Raises
+    ------
+    CertificateInputError
+    """
     X = np.asarray(X, dtype=float)
     if X.ndim != 2:
         raise CertificateInputError(f"{name} must be a 2-D matrix, got shape {X.shape}")
@@ -89,8 +102,18 @@ def as_matrix(name: str, X, rows: int | None = None, cols: int | None = None) ->
 
 
 def symmetrize(name: str, X, rtol: float = 1e-8) -> np.ndarray:
-    """``(X + X^T)/2`` after checking that ``X`` is symmetric to ``rtol`` (relative to
-    ``max|X|``); a stored certificate must be symmetric, a solver's output nearly so."""
+    """``(X + X^T)/2`` after checking that ``X`` is symmetric to ``rtol``.
+
+    A stored certificate must be symmetric, a solver's output nearly so.
+
+    Parameters
+    ----------
+    name : str
+        Label used in error messages.
+    X : array_like (n, n)
+    rtol : float
+        Tolerated asymmetry relative to ``max|X|``.
+    """
     X = as_square(name, X)
     scale = float(np.max(np.abs(X)))
     asym = float(np.max(np.abs(X - X.T)))
@@ -403,6 +426,8 @@ def check_ellipsoid(
         Multipliers of the normalised input bounds ``w_hat_i^2 <= 1`` [1/s].
     wbar : array_like (m,)
         Input bounds (units of w), ``> 0``.
+    relative_margin : float
+        Required certified relative margin of ``Q`` and of the LMI matrix.
     norm : {"componentwise", "euclidean"}
         ``componentwise``: ``|w_i| <= wbar_i`` and the condition ``sum(mu) <= beta``;
         ``euclidean`` (the literal SPEC 7.5 form): ``sum_i (w_i / wbar_i)^2 <= 1`` (for
@@ -472,8 +497,20 @@ class OutputBounds:
 
 
 def output_bounds(Q, C, names: tuple[str, ...]) -> OutputBounds:
-    """Projections of the ellipsoid onto output rows: ``sqrt(c_i Q c_i^T)`` rounded up by
-    a relative ``gamma_{n+2}`` so that rounding never makes a bound smaller."""
+    """Projections of the ellipsoid ``{x^T Q^-1 x <= 1}`` onto output rows.
+
+    ``sqrt(c_i Q c_i^T)``, rounded up by a relative ``gamma_{2n+2}`` so that rounding never
+    makes a bound smaller.
+
+    Parameters
+    ----------
+    Q : array_like (n, n)
+        Shape matrix.
+    C : array_like (p, n)
+        Output rows.
+    names : tuple of str
+        One name per row.
+    """
     Q = np.asarray(Q, dtype=float)
     C = as_matrix("C", C, cols=Q.shape[0])
     if len(names) != C.shape[0]:

@@ -145,6 +145,9 @@ class EllipsoidResult:
         operating point.
     line_search : dict
         Output name -> list of ``(beta, bound)`` pairs evaluated.
+    worst_case : dict
+        Output name -> :func:`worst_case_peaks` (filled by
+        :func:`closed_loop_ellipsoid`; a reference for the conservatism, not certified).
     state_names : tuple of str or None
     backoff, relative_margin : float
     """
@@ -165,6 +168,7 @@ class EllipsoidResult:
     state_names: tuple[str, ...] | None = None
     backoff: float = DEFAULT_BACKOFF
     relative_margin: float = DEFAULT_RELATIVE_MARGIN
+    worst_case: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """Plain-data summary (no matrices)."""
@@ -175,6 +179,10 @@ class EllipsoidResult:
             "norm": self.norm,
             "inputs": dict(zip(self.input_names, map(float, self.wbar), strict=True)),
             "bounds": dict(self.bounds),
+            "worst_case_peaks": dict(self.worst_case),
+            "conservatism": {
+                k: self.bounds[k] / v for k, v in self.worst_case.items() if k in self.bounds
+            },
             "ellipsoids": [
                 {
                     "optimized_for": e.optimized_for,
@@ -241,8 +249,13 @@ class _Channels:
 
     def bound(self, beta: float, c: np.ndarray, norm: str) -> float:
         """Exact optimum of the output bound over the multipliers at this beta (scaled,
-        no regularisation)."""
+        no regularisation); ``inf`` where a Lyapunov solution is not positive
+        semidefinite to working accuracy (numerically meaningless there)."""
         Qi, _ = self.at(beta)
+        for Q in Qi:
+            lam = np.linalg.eigvalsh(Q)
+            if not np.all(np.isfinite(lam)) or lam[0] < -1e-8 * max(abs(lam[-1]), 1e-300):
+                return float("inf")
         q = np.array([max(float(c @ Q @ c), 0.0) for Q in Qi])
         if norm == "componentwise":
             val = np.sum(np.sqrt(q)) ** 2 / beta
@@ -456,8 +469,12 @@ def invariant_ellipsoid(
         Relative back-off making the LMI strict (costs about ``backoff`` in the bound).
     n_beta : int
         Points of the coarse log grid over beta.
+    solver, fallback : str
+        cvxpy solvers for the LMI (Clarabel, then SCS).
     relative_margin : float
         Required relative margin of the independent check.
+    state_names : sequence of str, optional
+        Labels of the states (kept in the result and the certificate files).
 
     Returns
     -------
@@ -591,6 +608,69 @@ def invariant_ellipsoid(
     if missing:
         res.reason = f"no verified bound for {missing}: " + "; ".join(failures)
     return res
+
+
+def worst_case_peaks(
+    A: Any,
+    B: Any,
+    C: Any,
+    wbar: Any,
+    *,
+    output_names: Sequence[str] | None = None,
+    points_per_decade: int = 400,
+    horizon: float = 50.0,
+) -> dict[str, float]:
+    """The exact worst-case peaks of the linear model from ``x(0) = 0`` (a reference, not a
+    certificate): ``sup |y_i(t)| = sum_j wbar_j int_0^inf |c_i e^{A t} b_j| dt`` over all
+    inputs with ``|w_j| <= wbar_j`` (the peak-to-peak gain, attained by bang-bang inputs).
+
+    The integral is a trapezoid rule on a geometric time grid from ``1e-3 / |lambda|_max``
+    to ``horizon / (-max Re lambda)`` [s] with exact matrix-exponential steps; the tail
+    beyond the horizon is neglected (``e^-horizon``). Any valid invariant-ellipsoid bound
+    is at least this value, so ``bound / worst_case_peak`` measures how conservative the
+    ellipsoid is.
+
+    Parameters
+    ----------
+    A, B, C, wbar : array_like
+        As for :func:`invariant_ellipsoid` (componentwise input bounds).
+    output_names : sequence of str, optional
+    points_per_decade : int
+        Grid density.
+    horizon : float
+        Integration horizon in slowest time constants.
+    """
+    A = as_square("A", A)
+    n = A.shape[0]
+    B = as_matrix("B", np.atleast_2d(np.asarray(B, float).reshape(n, -1)), rows=n)
+    C = as_matrix("C", np.atleast_2d(C), cols=n)
+    wb = np.asarray(wbar, dtype=float).reshape(-1)
+    if wb.shape != (B.shape[1],) or np.any(wb <= 0):
+        raise ValueError("wbar must have one value > 0 per column of B")
+    lam = np.linalg.eigvals(A)
+    if np.max(lam.real) >= 0:
+        raise ValueError("A is not Hurwitz: the worst-case peak is unbounded")
+    t0 = 1e-3 / float(np.max(np.abs(lam)))
+    t1 = horizon / float(-np.max(lam.real))
+    k = max(int(np.ceil(np.log10(t1 / t0) * points_per_decade)), 10)
+    t = np.concatenate([[0.0], np.geomspace(t0, t1, k)])
+    X = B * wb[None, :]
+    prev = np.abs(C @ X)
+    total = np.zeros_like(prev)
+    cache: dict[float, np.ndarray] = {}
+    for h in np.diff(t):
+        key = float(h)
+        E = cache.get(key)
+        if E is None:
+            E = scipy.linalg.expm(A * h)
+            if len(cache) < 4:
+                cache[key] = E
+        X = E @ X
+        cur = np.abs(C @ X)
+        total += 0.5 * (prev + cur) * h
+        prev = cur
+    names = output_names or [f"y{i}" for i in range(C.shape[0])]
+    return {nm: float(v) for nm, v in zip(names, total.sum(axis=1), strict=True)}
 
 
 # ---------------------------------------------------------------------------------------
@@ -797,7 +877,15 @@ def closed_loop_disturbance(
 
 def closed_loop_ellipsoid(model: DisturbanceModel, **kwargs: Any) -> EllipsoidResult:
     """:func:`invariant_ellipsoid` of a :class:`DisturbanceModel`; in perturbation mode the
-    direct feedthrough of the removed flexible states is added to the bounds."""
+    direct feedthrough of the removed flexible states is added to the bounds. The exact
+    worst-case peaks (:func:`worst_case_peaks`) are attached as a tightness reference.
+
+    Parameters
+    ----------
+    model : DisturbanceModel
+    **kwargs
+        Passed to :func:`invariant_ellipsoid`.
+    """
     res = invariant_ellipsoid(
         model.A,
         model.B,
@@ -811,6 +899,12 @@ def closed_loop_ellipsoid(model: DisturbanceModel, **kwargs: Any) -> EllipsoidRe
     for o, extra in model.output_flexible_bound.items():
         if extra and o in res.bounds:
             res.bounds[o] += extra
+    if res.ok:
+        res.worst_case = worst_case_peaks(
+            model.A, model.B, model.C, model.wbar, output_names=model.output_names
+        )
+        for o, extra in model.output_flexible_bound.items():
+            res.worst_case[o] += extra
     return res
 
 

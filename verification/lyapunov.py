@@ -75,10 +75,14 @@ class NamedMatrix:
 def as_named_matrices(models: Any) -> list[NamedMatrix]:
     """Normalise the accepted input forms to a list of :class:`NamedMatrix`.
 
-    Accepted: a sequence of ``LinearModel`` (``fahv_analysis.linear.linearize``; named
-    ``model_<i>``), of ``(name, LinearModel)`` or ``(name, A)`` pairs, of
-    :class:`NamedMatrix`, or a mapping ``name -> A`` / ``name -> LinearModel``. This is
-    what joins the envelope-wide margins (a list of ``LinearModel``) to the certificates.
+    Parameters
+    ----------
+    models : list, mapping or ndarray
+        A sequence of ``LinearModel`` (``fahv_analysis.linear.linearize``; named
+        ``model_<i>``), of ``(name, LinearModel)`` or ``(name, A)`` pairs, of
+        :class:`NamedMatrix`, a mapping ``name -> A`` / ``name -> LinearModel``, or one
+        matrix. This is what joins the envelope-wide margins (a list of ``LinearModel``)
+        to the certificates.
 
     Raises
     ------
@@ -152,8 +156,20 @@ class _DecaySDP:
 def solve_with_fallback(
     problem: cp.Problem, solver: str = DEFAULT_SOLVER, fallback: str | None = FALLBACK_SOLVER
 ) -> tuple[str, str]:
-    """Solve with ``solver``; on a solver error or a status without a solution, retry
-    with ``fallback``. Returns ``(solver_used, status)``; the status is informative only."""
+    """Solve with ``solver``; on an error or a status without a solution, retry with
+    ``fallback``.
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+    solver, fallback : str
+        cvxpy solver names (``fallback`` may be ``None``).
+
+    Returns
+    -------
+    (str, str)
+        The solver used and its status (informative only: never trusted).
+    """
     tried = []
     for name in [solver] + ([fallback] if fallback and fallback != solver else []):
         try:
@@ -517,8 +533,15 @@ def certify_decay_rate(
 
 
 def certify_many(models: Any, **kwargs: Any) -> list[LyapunovCertificate]:
-    """:func:`certify_decay_rate` for every model of a list (any form accepted by
-    :func:`as_named_matrices`)."""
+    """:func:`certify_decay_rate` for every model of a list.
+
+    Parameters
+    ----------
+    models : list
+        Any form accepted by :func:`as_named_matrices`.
+    **kwargs
+        Passed to :func:`certify_decay_rate`.
+    """
     return [certify_decay_rate(it, **kwargs) for it in as_named_matrices(models)]
 
 
@@ -543,6 +566,14 @@ def common_lyapunov(
         Decay rate to certify [1/s] (default 0: a strict common Lyapunov function).
     maximize : bool
         Bisect for the largest common decay rate (``eps`` is then the lower end).
+    rtol : float
+        Relative resolution of the bisection.
+    solver, fallback : str
+        cvxpy solver names (Clarabel, then SCS). Only the SDP is used for sets.
+    relative_margin : float
+        Required relative margin of the independent checks.
+    max_trials : int
+        Maximum number of SDP solves.
 
     Returns
     -------

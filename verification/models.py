@@ -75,8 +75,16 @@ class PointModel:
 
 
 def point_model(cl: ClosedLoop, trim: TrimResult, name: str) -> PointModel:
-    """Operating point and reduced linearization of ``cl`` at ``trim`` (``cl`` built with
-    ``reference="external"``)."""
+    """Operating point and reduced linearization of ``cl`` at ``trim``.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        Built with ``reference="external"``.
+    trim : TrimResult
+    name : str
+        Model name.
+    """
     if not trim.ok:
         return PointModel(name, trim.V, trim.h, False, f"not trimmable: {trim.reason}", trim=trim)
     op = closed_loop_operating_point(cl, trim)
@@ -96,7 +104,14 @@ def point_model(cl: ClosedLoop, trim: TrimResult, name: str) -> PointModel:
 
 
 def external_closed_loop(design: str, params: ParameterSet, gains: GainSet) -> ClosedLoop:
-    """The closed loop of ``design`` with external references (for linearization)."""
+    """The closed loop of ``design`` with external references (for linearization).
+
+    Parameters
+    ----------
+    design : str
+    params : ParameterSet
+    gains : GainSet
+    """
     cfg = controller_config(design, gains, params)
     return build_closed_loop(design, params, gains, reference="external", config=cfg)
 
@@ -104,7 +119,16 @@ def external_closed_loop(design: str, params: ParameterSet, gains: GainSet) -> C
 def nominal_point_model(
     design: str, params: ParameterSet, gains: GainSet, cl: ClosedLoop | None = None
 ) -> PointModel:
-    """The model at the nominal trim (Table 2 flight condition)."""
+    """The model at the nominal trim (Table 2 flight condition).
+
+    Parameters
+    ----------
+    design : str
+    params : ParameterSet
+    gains : GainSet
+    cl : ClosedLoop, optional
+        Reuse a closed loop built with ``reference="external"``.
+    """
     cl = external_closed_loop(design, params, gains) if cl is None else cl
     nom = params.nominal
     trim = trim_level_flight(nom.V, nom.h, nom.gamma, params)
@@ -170,10 +194,15 @@ def grid_point_models(
 
     Parameters
     ----------
+    design : str
+    params : ParameterSet
+    gains : GainSet
     nV, nh : int
         Grid size (at least 2 x 2; :func:`fahv_analysis.trim.envelope_grid`).
     gamma : float
         Flight-path angle of the trims [rad].
+    cl : ClosedLoop, optional
+        Reuse a closed loop built with ``reference="external"``.
     progress : callable, optional
         Receives one-line progress messages.
     """

@@ -340,12 +340,16 @@ def initial_lyapunov_value(
 
     Parameters
     ----------
+    gains : GainSet
+        Initial states and ``Gamma_V``, ``lambda``.
     w_V_norm, varphi : float
         ``||w_V*||`` and ``varphi`` (:class:`~verification.rbf_error.RBFErrorReport`).
     errors : mapping, optional
         Initial ``z_V``, ``z_h``, ``S_gamma``, ``S_alpha``, ``S_Q``, ``chi_alpha``,
         ``chi_Q`` (default 0: a run from trim with references at the trim; the filters
         start at their commands, so chi = 0).
+    design : str
+        ``unconstrained`` has no sigma states.
     """
     allowed = {"z_V", "z_h", "S_gamma", "S_alpha", "S_Q", "chi_alpha", "chi_Q"}
     errors = dict(errors or {})
@@ -427,9 +431,16 @@ def virtual_control_rate_bounds(
 
 
 def rate_bounds_from_result(result: Any, *, t_min: float = 0.0) -> RateBounds:
-    """:func:`virtual_control_rate_bounds` from a
-    :class:`~fahv_analysis.engines.result.SimulationResult` (signals ``alpha_d_bar``,
-    ``Q_d_bar``)."""
+    """:func:`virtual_control_rate_bounds` from a simulation result.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        :class:`~fahv_analysis.engines.result.SimulationResult` with the signals
+        ``alpha_d_bar`` and ``Q_d_bar``.
+    t_min : float
+        Ignore samples before this time [s].
+    """
     return virtual_control_rate_bounds(
         result.t, result.signal("alpha_d_bar"), result.signal("Q_d_bar"), t_min=t_min
     )

@@ -145,6 +145,9 @@ def verify_nominal(
         says so in ``notes``.
     peaks : mapping, optional
         Simulated peaks ``max |z_V|`` [ft/s], ``max |z_h|`` [ft], ``max |S_gamma|`` [rad].
+    ellipsoid_kwargs : mapping, optional
+        Passed to :func:`~verification.ellipsoid.invariant_ellipsoid` (``norm``,
+        ``method``, ``backoff`` ...).
     """
     cl = external_closed_loop(design, params, gains)
     from fahv_analysis.trim import trim_level_flight
@@ -233,7 +236,18 @@ def verify_grid(
     progress: Callable[[str], None] | None = None,
 ) -> GridVerification:
     """Models over the grid, a decay certificate per point, and CQLF regions seeded at the
-    point nearest the nominal trim."""
+    point nearest the nominal trim.
+
+    Parameters
+    ----------
+    design : str
+    params : ParameterSet
+    gains : GainSet
+    nV, nh : int
+        Grid size over Table 1.
+    progress : callable, optional
+        Receives one-line progress messages.
+    """
     gm = grid_point_models(design, params, gains, nV, nh, progress=progress)
     certs = {}
     for pt in gm.points:
@@ -255,8 +269,20 @@ def verify_grid(
 def default_rbf_errors(
     params: ParameterSet, gains: GainSet, *, n_validation: int = 200_000, corridor: bool = False
 ) -> RBFErrorReport:
-    """:func:`~verification.rbf_error.rbf_approximation_errors` for the controller's
-    networks and control direction (from the nominal model)."""
+    """The RBF errors of the controller's networks with its control direction.
+
+    :func:`~verification.rbf_error.rbf_approximation_errors` with the networks and
+    ``sgn_Q`` of the nominal controller configuration.
+
+    Parameters
+    ----------
+    params : ParameterSet
+    gains : GainSet
+    n_validation : int
+        Validation samples.
+    corridor : bool
+        Sample only inside the qbar/Mach corridor.
+    """
     from fahv_analysis.closed_loop import controller_config
 
     cfg = controller_config("constrained", gains, params)

@@ -66,7 +66,17 @@ TARGETS = {
 
 
 def admissible_box(params: ParameterSet) -> dict[str, tuple[float, float]]:
-    """Sampling ranges: Table 1 for the states, Table 3 for the applied inputs."""
+    """Sampling ranges: Table 1 for the states, Table 3 for the applied inputs.
+
+    Parameters
+    ----------
+    params : ParameterSet
+
+    Returns
+    -------
+    dict
+        Variable (:data:`VARIABLES`) -> ``(lower, upper)`` in :data:`UNITS`.
+    """
     env, lim = params.envelope, params.input_limits
     return {
         "V": (env.V.lower, env.V.upper),
@@ -87,8 +97,20 @@ def sample_variables(
     hold: Mapping[str, float] | None = None,
     corners: bool = False,
 ) -> dict[str, np.ndarray]:
-    """Uniform samples of :data:`VARIABLES` over ``box`` (``hold`` fixes some), plus the
-    ``2^k`` corners of the sampled variables when ``corners``."""
+    """Uniform samples of :data:`VARIABLES` over ``box``.
+
+    Parameters
+    ----------
+    box : mapping
+        Variable -> ``(lower, upper)``.
+    n : int
+        Number of random samples.
+    rng : numpy.random.Generator
+    hold : mapping, optional
+        Variables fixed at a value.
+    corners : bool
+        Append the ``2^k`` corners of the ``k`` sampled variables.
+    """
     hold = dict(hold or {})
     free = [v for v in VARIABLES if v not in hold]
     out = {}
@@ -109,7 +131,18 @@ def sample_variables(
 def com_targets(
     samples: Mapping[str, np.ndarray], params: ParameterSet, sgn_q: float
 ) -> dict[str, np.ndarray]:
-    """The unknown functions F_V, F_gamma, F_alpha, F_Q of the COM at the samples."""
+    """The unknown functions F_V, F_gamma, F_alpha, F_Q of the COM at the samples.
+
+    Parameters
+    ----------
+    samples : mapping
+        Variable -> values (:func:`sample_variables`); flexible states are zero (the COM is
+        rigid).
+    params : ParameterSet
+        Nominal parameters.
+    sgn_q : float
+        Control direction in ``u_Q = sgn_Q delta_e``.
+    """
     n = len(samples["V"])
     x = np.zeros((n, 11))
     for i, v in enumerate(("V", "h", "gamma", "alpha", "Q")):
@@ -243,6 +276,10 @@ def fit_network(
         Network inputs (physical units, in the network's input order).
     y_train, y_val : ndarray (N,)
         Targets.
+    target, unit : str
+        Labels of the target and its unit (for the report).
+    method : {"lstsq", "minimax"}
+        :func:`fit_weights`.
     """
     Phi = network.basis(np.asarray(X_train, dtype=float))
     w = fit_weights(Phi, y_train, method)

@@ -8,7 +8,9 @@ conditioned, so every solve happens in *balanced, time-scaled* coordinates:
 
 where ``s`` comes from LAPACK's balancing (``gebal`` via :func:`scipy.linalg.matrix_balance`,
 no permutation), which returns powers of two, and ``rho`` is the power of two nearest
-to ``||A_b||_2`` (a change of the time unit). Because both are powers of two, the maps
+to ``||A_b||_2`` (a change of the time unit). Entries below ``1e-12`` of the largest are
+ignored when the balancing is computed (not in ``A``), and the scaling is kept within
+``2^+-60`` of its geometric mean. Because both are powers of two, the maps
 between the coordinates are exact in floating point: a certificate found for ``A_n`` is
 mapped back without rounding and then re-checked in the original coordinates.
 """
@@ -20,6 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+
+#: relative size below which an entry is ignored when computing the balancing
+SMALL = 1e-12
+#: largest state scaling exponent (base 2) relative to the geometric mean
+MAX_LOG2_SCALE = 60
 
 
 def nearest_power_of_two(x: float) -> float:
@@ -94,11 +101,18 @@ def balance(A: np.ndarray | Sequence[np.ndarray]) -> Balancing:
         ref = mats[0]
     else:
         ref = sum(np.abs(a) / max(np.linalg.norm(a, 2), np.finfo(float).tiny) for a in mats)
+    # entries below SMALL * max|entry| are ignored for the balancing (not in A): a
+    # 1e-175 coupling would otherwise ask for scale factors of 1e87
+    ref = np.where(np.abs(ref) >= SMALL * float(np.max(np.abs(ref))), ref, 0.0)
     if not np.any(ref):
         s = np.ones(n)
     else:
         _, (s, _) = scipy.linalg.matrix_balance(ref, permute=False, separate=True)
         s = np.asarray(s, dtype=float)
+    # keep the scaling within 2^+-MAX_LOG2_SCALE of its geometric mean (exact powers of 2)
+    e = np.log2(s)
+    e = np.clip(e - np.round(np.mean(e)), -MAX_LOG2_SCALE, MAX_LOG2_SCALE)
+    s = np.exp2(np.round(e))
     norms = [np.linalg.norm((a / s[:, None]) * s[None, :], 2) for a in mats]
     top = max(norms)
     rho = nearest_power_of_two(top) if top > 0 else 1.0

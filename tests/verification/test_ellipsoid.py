@@ -197,3 +197,20 @@ def test_compare_with_peaks_uses_offsets_and_states_the_verdict():
     assert not dev[0].holds and dev[0].verdict == "bound violated"
     with pytest.raises(ValueError, match="peak_kind"):
         compare_with_peaks({}, {}, peak_kind="max")
+
+
+def test_worst_case_peaks_by_hand_and_below_every_ellipsoid_bound():
+    from verification.ellipsoid import worst_case_peaks
+
+    # x' = -a x + w: sup |x| = wbar / a
+    assert worst_case_peaks([[-2.0]], [[1.0]], [[1.0]], [3.0])["y0"] == pytest.approx(1.5, 1e-4)
+    # second order, oscillatory: the L1 norm of the impulse response exceeds the DC gain
+    A = np.array([[0.0, 1.0], [-4.0, -0.4]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[1.0, 0.0]])
+    peak = worst_case_peaks(A, B, C, [1.0])["y0"]
+    assert peak > 0.25 * 1.5  # DC gain 1/4, strongly resonant
+    res = invariant_ellipsoid(A, B, C, [1.0])
+    assert res.ok and res.bounds["y0"] >= peak
+    with pytest.raises(ValueError, match="Hurwitz"):
+        worst_case_peaks([[1.0]], [[1.0]], [[1.0]], [1.0])
