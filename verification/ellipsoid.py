@@ -736,9 +736,8 @@ def _output_rows(lm: Any, names: Sequence[str], outputs: Sequence[str]) -> np.nd
             row = np.zeros(len(names))
             row[names.index("plant_h")] = 1.0
         elif o in lm.output_names:
+            # references are held constant (deviation model): D plays no role here
             row = np.asarray(lm.C[list(lm.output_names).index(o)], dtype=float)
-            if np.any(lm.D[list(lm.output_names).index(o)]):
-                pass  # references are held constant: D plays no role for deviations
         elif o == "z_V":
             row = np.zeros(len(names))
             row[names.index("plant_V")] = 1.0

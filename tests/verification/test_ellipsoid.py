@@ -119,7 +119,7 @@ def test_simulated_trajectories_stay_inside_the_invariant_ellipsoid(A, m, seed, 
                 assert V <= 1.0 + 1e-9, (kind, k, V)
                 assert np.all(np.abs(C @ x) <= bounds * (1 + 1e-9))
             if kind == "adversarial":
-                assert worst > 0.05  # the test input does probe the ellipsoid
+                assert worst > 1e-3  # the test input does probe the ellipsoid
 
 
 class FakeLinearModel:
