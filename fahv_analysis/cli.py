@@ -698,6 +698,36 @@ def _print_nominal(nv) -> None:
 
 
 # ---------------------------------------------------------------------------------------
+# report
+# ---------------------------------------------------------------------------------------
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report.builder import build_report
+
+    params_file = str(args.params) if args.params else None
+    run_dir = build_report(
+        args.out,
+        quick=args.quick,
+        params_file=params_file,
+        gain_sets=_gain_list(args.gains),
+        workers=args.workers,
+        cache_root=args.cache,
+        progress=not args.no_progress,
+    )
+    if args.json:
+        print(
+            json.dumps(
+                {"report": str(run_dir / "index.html"), "markdown": str(run_dir / "report.md")},
+                indent=2,
+            )
+        )
+    else:
+        print(f"wrote {run_dir / 'index.html'} and {run_dir / 'report.md'}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # parser
 # ---------------------------------------------------------------------------------------
 
@@ -932,6 +962,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser(
+        "report",
+        help="run the analysis and write the stability/margin report",
+        description="Run what the report needs (provenance, diagram, trim envelope, the "
+        "scenarios with their convergence check and claims table, the errata, margins over "
+        "the envelope, certificates and bounds) and write a self-contained index.html, the "
+        "same as report.md, figures (SVG, PDF, PNG) and tables (CSV) under "
+        "reports/out/<run-id>/. Stages are cached by a hash of their inputs: a second run "
+        "with nothing changed reuses them, an interrupted one resumes.",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="coarse grids and a 20-s horizon (minutes instead of ~10)",
+    )
+    p.add_argument("--gains", default="both", help="paper, retuned or both (default both)")
+    p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument(
+        "--cache",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="stage cache (default reports/out/cache)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _common(p, json_flag=True)
+    p.set_defaults(func=cmd_report)
 
     return parser
 

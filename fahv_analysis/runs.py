@@ -30,14 +30,14 @@ from .engines.result import SimulationResult
 from .io import ensure_dir, write_csv, write_json
 from .params import ParameterSet, default_parameters, parameter_hash
 from .params.gains import GainSet, gains_to_mapping, load_gains
-from .scenarios import RunSpec, ScenarioRun, load_scenarios, run_scenario
+from .scenarios import DEFAULT_STEP, RunSpec, ScenarioRun, load_scenarios, run_scenario
 
 
 def default_specs(
     gains: Sequence[str] = ("paper",),
     extra: bool = True,
     horizon: float | None = None,
-    step: float = 1e-3,
+    step: float = DEFAULT_STEP,
     dt_out: float = 0.1,
 ) -> list[RunSpec]:
     """The paper's eight runs (scenarios 1-4 x cases I, II) for each gain set, plus the
@@ -215,8 +215,28 @@ def runs_by_key(docs: dict[str, dict]) -> dict[tuple[int, str, str, str], dict]:
     return out
 
 
-def write_figures(docs: dict[str, dict], out: Path, params: ParameterSet) -> list[Path]:
-    """The paper-layout figures for every (scenario, design, gains), cases overlaid."""
+def write_figures(
+    docs: dict[str, dict],
+    out: Path,
+    params: ParameterSet,
+    figure_root: Path | None = None,
+    formats: tuple[str, ...] = ("png", "svg"),
+) -> list[Path]:
+    """The paper-layout figures for every (scenario, design, gains), cases overlaid.
+
+    Parameters
+    ----------
+    docs : dict
+        ``label -> metrics document`` of the runs.
+    out : Path
+        Directory holding the run directories.
+    params : ParameterSet
+        For the input limits drawn.
+    figure_root : Path, optional
+        Where ``figures/`` is written (default ``out``).
+    formats : tuple of str
+        Figure file formats.
+    """
     from .figures import save_figure
     from .figures.scenario import figure_attitude, figure_inputs, figure_tracking
 
@@ -227,20 +247,21 @@ def write_figures(docs: dict[str, dict], out: Path, params: ParameterSet) -> lis
             continue
         design = s["design"] or doc["scenario"]["design"]
         groups.setdefault((s["scenario"], design, s["gains"]), []).append((s["case"], label))
-    fig_dir = ensure_dir(out / "figures")
+    fig_dir = ensure_dir((out if figure_root is None else figure_root) / "figures")
     lim = params.input_limits
     paths: list[Path] = []
     for (number, design, g), members in sorted(groups.items()):
         runs = [(case, load_history(out / label)) for case, label in sorted(members)]
         title = f"Scenario {number}, {design}, gains {g}"
         stem = fig_dir / f"s{number}_{design}_{g}"
-        paths += save_figure(figure_tracking(runs, title), f"{stem}_tracking")
-        paths += save_figure(figure_attitude(runs, title), f"{stem}_attitude")
+        paths += save_figure(figure_tracking(runs, title), f"{stem}_tracking", formats)
+        paths += save_figure(figure_attitude(runs, title), f"{stem}_attitude", formats)
         paths += save_figure(
             figure_inputs(
                 runs, title, (lim.phi.lower, lim.phi.upper), (lim.delta_e.lower, lim.delta_e.upper)
             ),
             f"{stem}_inputs",
+            formats,
         )
     return paths
 

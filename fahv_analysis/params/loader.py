@@ -306,7 +306,7 @@ def provenance_table(params: Any, schema: Mapping[str, type] = SECTIONS) -> list
                     "value": text,
                     "unit": prov.unit,
                     "provenance": prov.kind,
-                    "justification": params.sources.get(prov.justification, prov.justification)
+                    "justification": f"source: {prov.justification}"
                     if prov.kind == "published"
                     else prov.justification,
                     "note": prov.note,

@@ -1,0 +1,121 @@
+"""End-to-end: the quick report's structure, and the stage cache."""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+
+import pytest
+
+from fahv_analysis.claims import CLAIMS
+from fahv_analysis.report.builder import build_report
+
+SECTIONS = (
+    "Summary",
+    "Parameter provenance",
+    "Interconnect diagram",
+    "Trim envelope",
+    "Scenarios",
+    "Claims of the paper",
+    "Linearization and stability margins",
+    "Certificates, ultimate bounds",
+    "Errata of the paper",
+    "Run manifest",
+)
+
+
+class _Collect(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.links, self.h2, self.cells, self._h2, self._td = [], [], [], False, False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "a" and "href" in a:
+            self.links.append(a["href"])
+        self._h2 = tag == "h2"
+        self._td = tag == "td"
+
+    def handle_endtag(self, tag):
+        if tag == "h2":
+            self._h2 = False
+        if tag == "td":
+            self._td = False
+
+    def handle_data(self, data):
+        if self._h2:
+            self.h2.append(data.strip())
+        if self._td:
+            self.cells.append(data.strip())
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report")
+    cache = root / "cache"
+    first = build_report(root / "run1", quick=True, cache_root=cache, progress=False, workers=2)
+    return root, cache, first
+
+
+def test_quick_report_structure(quick_report):
+    _, _, run = quick_report
+    html = (run / "index.html").read_text()
+    md = (run / "report.md").read_text()
+    p = _Collect()
+    p.feed(html)
+    headings = " | ".join(p.h2)
+    for title in SECTIONS:
+        assert title in headings, title
+    # in this order
+    positions = [headings.index(t) for t in SECTIONS]
+    assert positions == sorted(positions)
+    for title in SECTIONS:
+        assert title in md
+    # every referenced file exists and is not empty
+    local = [h for h in p.links if not h.startswith(("#", "http"))]
+    assert len(local) > 50
+    for href in local:
+        f = run / href
+        assert f.is_file() and f.stat().st_size > 0, href
+    for ref in re.findall(r"\]\(((?:figures|tables)/[^)]+)\)", md):
+        assert (run / ref).stat().st_size > 0, ref
+    # every figure as SVG and PDF
+    svgs = sorted(f.stem for f in (run / "figures").glob("*.svg"))
+    pdfs = sorted(f.stem for f in (run / "figures").glob("*.pdf"))
+    assert svgs and svgs == pdfs
+    assert "<svg" in html  # figures inline: the HTML is self-contained
+    # no nan / None in the tables
+    for cell in p.cells:
+        assert cell.lower() not in ("nan", "none", "null"), cell
+    for table in (run / "tables").glob("*.csv"):
+        text = table.read_text()
+        assert not re.search(r"(^|,)(nan|None)(,|$)", text, re.M), table.name
+
+
+def test_claims_table_has_one_row_per_claim(quick_report):
+    _, _, run = quick_report
+    rows = (run / "tables" / "claims.csv").read_text().splitlines()[1:]
+    claims = sorted({r.split(",")[0] for r in rows})
+    assert claims == sorted(c for c, _, _ in CLAIMS)
+    # one row per claim and gain set
+    assert len(rows) == 2 * len(CLAIMS)
+
+
+def test_manifest(quick_report):
+    _, _, run = quick_report
+    man = json.loads((run / "manifest.json").read_text())
+    assert man["parameter_values_sha256"] and man["gain_sets"].keys() == {"paper", "retuned"}
+    assert {s["name"] for s in man["stages"]} >= {"scenarios", "margins", "verification"}
+    assert man["dependencies"]["control"] != "not installed"
+
+
+def test_second_run_reuses_the_cache(quick_report):
+    root, cache, _ = quick_report
+    second = build_report(root / "run2", quick=True, cache_root=cache, progress=False)
+    man = json.loads((second / "manifest.json").read_text())
+    assert all(s["reused"] for s in man["stages"])
+    assert man["wall_time_s"] < 30.0
+    assert (second / "index.html").read_text().count("<svg") == (
+        (root / "run1" / "index.html").read_text().count("<svg")
+    )
