@@ -74,6 +74,17 @@ def _div_text(m: dict) -> str:
     return f"{m['message'] or 'diverged'}{extra}"
 
 
+def _verdict(per: dict[str, bool]) -> str:
+    """``reproduced`` when every case satisfies the claim, ``partly reproduced (...)``
+    when some do, ``not reproduced`` otherwise."""
+    good = [k for k, v in per.items() if v]
+    if len(good) == len(per):
+        return "reproduced"
+    if good:
+        return f"partly reproduced ({', '.join(good)})"
+    return "not reproduced"
+
+
 def _feasibility_text(m: dict) -> str:
     f = m["feasibility"]
     return (
@@ -142,8 +153,12 @@ def claims_table(
                 f"I: {_fmt(vals[0], unit)}, II: {_fmt(vals[1], unit)} "
                 f"(after 10 s: {_fmt(after[0], unit)}, {_fmt(after[1], unit)})"
             )
-            ok = all(v < limit for v in vals) and not any(_diverged(m) for m in ms)
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            per = {
+                f"case {c}": v < limit and not _diverged(m)
+                for c, v, m in zip(("I", "II"), vals, ms, strict=True)
+            }
+            ok = all(per.values())
+            r.verdict[g] = _verdict(per)
             off = offsets.get(g)
             if not ok:
                 text = []
@@ -169,7 +184,7 @@ def claims_table(
         if any(s1[c] is None for c in ("I", "II")):
             r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
         else:
-            parts, ok = [], True
+            parts, per = [], {}
             reasons = []
             for c in ("I", "II"):
                 m = s1[c]
@@ -178,7 +193,7 @@ def claims_table(
                     f"{c}: phi sat {sp['total_time_s']:.1f} s, delta_e sat "
                     f"{sd['total_time_s']:.2f} s"
                 )
-                ok &= sp["saturates"] and not sd["saturates"] and not _diverged(m)
+                per[f"case {c}"] = sp["saturates"] and not sd["saturates"] and not _diverged(m)
                 if sd["saturates"]:
                     first = sd["intervals"][0]
                     reasons.append(
@@ -188,7 +203,7 @@ def claims_table(
                 if _diverged(m):
                     reasons.append(f"case {c} diverged: {_div_text(m)}")
             r.ours[g] = "; ".join(parts)
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            r.verdict[g] = _verdict(per)
             r.reason[g] = "; ".join(reasons)
         # C6
         r = by["C6"]
@@ -198,11 +213,12 @@ def claims_table(
             t_back = {c: s1[c]["saturation"]["phi"]["returns_to_linear_at_s"] for c in ("I", "II")}
             r.ours[g] = f"I: {_fmt(t_back['I'], 's')}, II: {_fmt(t_back['II'], 's')}"
             paper = {"I": 53.0, "II": 63.0}
-            ok = all(
-                t_back[c] is not None and abs(t_back[c] - paper[c]) <= 0.25 * paper[c]
+            per = {
+                f"case {c}": t_back[c] is not None and abs(t_back[c] - paper[c]) <= 0.25 * paper[c]
                 for c in ("I", "II")
-            )
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            }
+            ok = all(per.values())
+            r.verdict[g] = _verdict(per)
             r.reason[g] = (
                 ""
                 if ok
@@ -216,12 +232,12 @@ def claims_table(
         if any(s1[c] is None for c in ("I", "II")):
             r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
         else:
-            parts, ok, reasons = [], True, []
+            parts, per, reasons = [], {}, []
             for c in ("I", "II"):
                 m = s1[c]
                 tv, th = m["time_to_reach_V_s"], m["time_to_reach_h_s"]
                 parts.append(f"{c}: V in {_fmt(tv, 's')}, h in {_fmt(th, 's')}")
-                ok &= tv is not None and th is not None and tv <= 250 and th <= 250
+                per[f"case {c}"] = tv is not None and th is not None and tv <= 250 and th <= 250
                 if _diverged(m):
                     reasons.append(f"case {c} diverged: {_div_text(m)}")
                 elif tv is None:
@@ -229,7 +245,7 @@ def claims_table(
                         f"case {c}: V = {m['final']['V']:.0f} ft/s at {m['t_end_s']:.0f} s"
                     )
             r.ours[g] = "; ".join(parts)
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            r.verdict[g] = _verdict(per)
             r.reason[g] = "; ".join(reasons)
         # C8
         r = by["C8"]
@@ -240,7 +256,7 @@ def claims_table(
             div = {f"S{s}/{c}": _diverged(m) for s, d in ((2, s2), (4, s4)) for c, m in d.items()}
             r.ours[g] = ", ".join(f"{k}: {'diverged' if v else 'stable'}" for k, v in div.items())
             ok = all(div.values())
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            r.verdict[g] = _verdict(div)
             same = []
             for s_u, s_c in ((s2, s1), (s4, s3)):
                 for c in ("I", "II"):
@@ -263,14 +279,14 @@ def claims_table(
         if any(s3[c] is None for c in ("I", "II")):
             r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
         else:
-            parts, ok, reasons = [], True, []
+            parts, per, reasons = [], {}, []
             for c in ("I", "II"):
                 m = s3[c]
                 parts.append(
                     f"{c}: dh = {m['h_gain_ft']:.0f} ft, dV = {m['V_gain_ftps']:.0f} "
                     f"ft/s, V_d(end) = {m['final']['V_d']:.1f} ft/s"
                 )
-                ok &= (
+                per[f"case {c}"] = (
                     abs(m["h_gain_ft"] - 13500) < 0.02 * 13500
                     and abs(m["V_gain_ftps"] - 2916) < 0.05 * 2916
                     and not _diverged(m)
@@ -278,7 +294,7 @@ def claims_table(
                 if _diverged(m):
                     reasons.append(f"case {c} diverged: {_div_text(m)}")
             r.ours[g] = "; ".join(parts)
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            r.verdict[g] = _verdict(per)
             reasons.append(
                 "the end speed follows from V_d = sqrt(2 qbar_c exp((h_d - h0)/hs)"
                 "/rho0) alone (10 762.1 ft/s)"
@@ -289,7 +305,7 @@ def claims_table(
         if any(s3[c] is None for c in ("I", "II")):
             r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
         else:
-            parts, ok, reasons = [], True, []
+            parts, per, reasons = [], {}, []
             for c in ("I", "II"):
                 m = s3[c]
                 sp, sd = m["saturation"]["phi"], m["saturation"]["delta_e"]
@@ -297,13 +313,13 @@ def claims_table(
                     f"{c}: phi sat {sp['total_time_s']:.1f} s, delta_e sat "
                     f"{sd['total_time_s']:.2f} s"
                 )
-                ok &= sp["saturates"] and not sd["saturates"] and not _diverged(m)
+                per[f"case {c}"] = sp["saturates"] and not sd["saturates"] and not _diverged(m)
                 if sd["saturates"]:
                     reasons.append(f"case {c}: delta_e saturates")
                 if _diverged(m):
                     reasons.append(f"case {c} diverged: {_div_text(m)}")
             r.ours[g] = "; ".join(parts)
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
+            r.verdict[g] = _verdict(per)
             r.reason[g] = "; ".join(reasons)
         # C11
         r = by["C11"]
@@ -311,7 +327,7 @@ def claims_table(
         if any(a is None or b is None for a, b, _ in pairs):
             r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "runs missing"
         else:
-            parts, ok = [], True
+            parts, per = [], {}
             for a, b, name in pairs:
                 za, zb = a["max_abs_z_V"], b["max_abs_z_V"]
                 ta = a["saturation"]["phi"]["total_time_s"]
@@ -320,10 +336,11 @@ def claims_table(
                     f"{name}: max|z_V| I {za:.3g} vs II {zb:.3g} ft/s, phi sat "
                     f"I {ta:.0f} vs II {tb:.0f} s"
                 )
-                ok &= za > zb and ta > tb
+                per[name] = za > zb and ta > tb and not (_diverged(a) or _diverged(b))
+            ok = all(per.values())
             r.ours[g] = "; ".join(parts)
-            r.verdict[g] = "reproduced" if ok else "not reproduced"
-            r.reason[g] = "" if ok else "see the runs (a diverged run ends early)"
+            r.verdict[g] = _verdict(per)
+            r.reason[g] = "" if ok else "needs both cases to finish; a diverged run ends early"
         # C12
         r = by["C12"]
         ms = [m for m in (*s1.values(), *s3.values()) if m is not None]
@@ -335,9 +352,12 @@ def claims_table(
                 for m in ms
                 for n in ("eta1", "eta2", "eta3")
             )
-            bounded = not any(_diverged(m) for m in ms)
+            per = {
+                f"S{s}/{c}": not _diverged(m) for s, d in ((1, s1), (3, s3)) for c, m in d.items()
+            }
+            bounded = all(per.values())
             r.ours[g] = f"max |eta_i| = {peak:.3g} over S1, S3 (both cases)"
-            r.verdict[g] = "reproduced" if bounded else "not reproduced"
+            r.verdict[g] = _verdict(per)
             r.reason[g] = (
                 "" if bounded else "a run diverged (the flexible states follow the rigid body)"
             )

@@ -216,8 +216,9 @@ def test_claims_table_verdicts_follow_the_metrics():
             {"g": {"z_h": -37.8, "S_gamma": -0.0096, "alpha": 0.0606, "K_gamma_k_h": 12.6}},
         )
     }
-    for claim in ("C1", "C3", "C5"):
-        assert rows[claim].verdict["g"] == "not reproduced"
+    assert rows["C1"].verdict["g"] == "not reproduced"
+    for claim in ("C3", "C5"):  # case II still satisfies them
+        assert rows[claim].verdict["g"] == "partly reproduced (case II)"
     assert "no integral action" in rows["C3"].reason["g"]
     missing = claims_table({}, ("g",))
     assert all(r.verdict["g"] == "not evaluated" for r in missing)

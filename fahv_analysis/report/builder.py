@@ -32,7 +32,7 @@ FULL = {
     "envelope_grid": (40, 40),
     "margins_grid": (20, 20),
     "horizon": 300.0,
-    "verify_grid": (20, 20),
+    "verify_grid": (10, 10),
     "e13_horizon": 3.0,
 }
 QUICK = {
