@@ -1306,10 +1306,34 @@ def section_summary(
     claims = json.loads((s_scen.directory / "claims.json").read_text())
     for g in gain_sets:
         rep = [c["claim"] for c in claims if c["verdict"].get(g) == "reproduced"]
+        part = [
+            f"{c['claim']} {c['verdict'][g][len('partly reproduced ') :]}"
+            for c in claims
+            if c["verdict"].get(g, "").startswith("partly")
+        ]
         notrep = [c["claim"] for c in claims if c["verdict"].get(g) == "not reproduced"]
         s.bullets.append(
-            f"Claims with gains {g}: reproduced {', '.join(rep) or 'none'}; not "
-            f"reproduced {', '.join(notrep) or 'none'} (of {len(claims)})."
+            f"Claims with gains {g}: reproduced {', '.join(rep) or 'none'}; partly "
+            f"reproduced {', '.join(part) or 'none'}; not reproduced "
+            f"{', '.join(notrep) or 'none'} (of {len(claims)})."
+        )
+    rows = {r["run"]: r for r in _read_csv(s_scen.directory / "scenario_metrics.csv")}
+    for label, r in rows.items():
+        if label.startswith("s1_caseII_constrained_") and r["ref_peak_accel"]:
+            s.bullets.append(
+                f"Physics ({label}): the scenario-1 reference asks up to "
+                f"{float(r['ref_peak_accel']):.1f} ft/s^2 while phi = phi_max gives "
+                f"{float(r['accel_at_phi_max_at_peak']):.1f} ft/s^2 there: the velocity error "
+                "during the phi saturation is set by the vehicle, not by the controller "
+                "(claims C1, C2, C6)."
+            )
+            break
+    off = json.loads((s_scen.directory / "equilibrium_offsets.json").read_text())
+    for g, o in off.items():
+        s.bullets.append(
+            f"No integral action in the FPA step (gains {g}): the closed-loop equilibrium at the "
+            f"Table-2 trim has z_h = {o['z_h']:.1f} ft and S_gamma = {o['S_gamma']:.2e} rad "
+            "(claims C3, C4)."
         )
     if s_scen.summary["diverged"]:
         s.bullets.append(
