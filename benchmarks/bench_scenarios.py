@@ -65,19 +65,25 @@ def engines_side_by_side(horizon: float = 5.0) -> dict:
     t = time.perf_counter()
     fast = simulate_fast(cl, x0, u, horizon, step=spec.step)
     t_fast = time.perf_counter() - t
-    t = time.perf_counter()
-    ctrl = simulate_control(cl, x0, u, horizon, rtol=1e-8)
-    t_ctrl = time.perf_counter() - t
-    diff = float(np.max(np.abs(fast.plant("V") - ctrl.plant("V"))))
-    return {
-        "horizon_s": horizon,
-        "fast_s": t_fast,
-        "control_s": t_ctrl,
-        "speedup": t_ctrl / t_fast,
-        "control_300s_estimate_s": t_ctrl * 300.0 / horizon,
-        "max_abs_V_difference_ftps": diff,
-        "control_method": "BDF rtol 1e-8",
-    }
+    out = {"horizon_s": horizon, "fast_s": t_fast, "fast_step_s": spec.step}
+    ref = None
+    for rtol in (1e-10, 1e-8):
+        t = time.perf_counter()
+        ctrl = simulate_control(cl, x0, u, horizon, rtol=rtol)
+        t_ctrl = time.perf_counter() - t
+        ref = ctrl if ref is None else ref
+        out[f"control_BDF_rtol{rtol:g}"] = {
+            "wall_s": t_ctrl,
+            "speedup": t_ctrl / t_fast,
+            "300s_estimate_s": t_ctrl * 300.0 / horizon,
+            "max_abs_V_difference_to_fast_ftps": float(
+                np.max(np.abs(fast.plant("V") - ctrl.plant("V")))
+            ),
+        }
+    out["fast_max_abs_V_error_vs_rtol1e-10_ftps"] = float(
+        np.max(np.abs(fast.plant("V") - ref.plant("V")))
+    )
+    return out
 
 
 def eight_runs(workers: int = 2) -> dict:

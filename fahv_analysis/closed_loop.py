@@ -462,35 +462,52 @@ def build_closed_loop(
     )
 
 
+#: signals logged by the closed loop (interconnect outputs after the plant states; the
+#: compiled closed loop writes them in this order)
+LOGGED_SIGNALS: tuple[str, ...] = (
+    "V_d",
+    "V_d_dot",
+    "h_d",
+    "h_d_dot",
+    "z_V",
+    "phi_c",
+    "phi",
+    "gamma_d",
+    "gamma_d_dot",
+    "S_gamma",
+    "alpha_d_bar",
+    "alpha_d",
+    "alpha_d_dot",
+    "S_alpha",
+    "Q_d_bar",
+    "Q_d",
+    "Q_d_dot",
+    "S_Q",
+    "u_Q",
+    "delta_e_c",
+    "delta_e",
+    "xi_gamma_sq",
+    "xi_alpha_sq",
+    "xi_Q_sq",
+    "xi_phi",
+    "xi_delta_e",
+    "varphi_hat",
+    "sigma_phi",
+    "sigma_delta_e",
+)
+_REFERENCE_SIGNALS = ("V_d", "V_d_dot", "h_d", "h_d_dot")
+_SIGMA_SIGNALS = ("sigma_phi", "sigma_delta_e")
+
+
 def closed_loop_outputs(design: str, reference: str) -> list[str]:
-    """Output signals of the closed loop (everything worth logging)."""
+    """Output signals of the closed loop: the plant states and :data:`LOGGED_SIGNALS`
+    (without the references when they are external inputs, without sigma when the design
+    has none)."""
     out = list(STATE_NAMES)
-    out += ["V_d", "V_d_dot", "h_d", "h_d_dot"] if reference != "external" else []
-    out += [
-        "z_V",
-        "phi_c",
-        "phi",
-        "xi_phi",
-        "gamma_d",
-        "gamma_d_dot",
-        "S_gamma",
-        "alpha_d_bar",
-        "alpha_d",
-        "alpha_d_dot",
-        "S_alpha",
-        "Q_d_bar",
-        "Q_d",
-        "Q_d_dot",
-        "S_Q",
-        "u_Q",
-        "delta_e_c",
-        "delta_e",
-        "xi_delta_e",
-        "varphi_hat",
-        "xi_gamma_sq",
-        "xi_alpha_sq",
-        "xi_Q_sq",
-    ]
-    if design != "unconstrained":
-        out += ["sigma_phi", "sigma_delta_e"]
+    for name in LOGGED_SIGNALS:
+        if reference == "external" and name in _REFERENCE_SIGNALS:
+            continue
+        if design == "unconstrained" and name in _SIGMA_SIGNALS:
+            continue
+        out.append(name)
     return out

@@ -18,7 +18,7 @@ import numpy as np
 
 from .closed_loop import ClosedLoop
 from .engines.result import SimulationResult
-from .model.cfm import cfm_rhs
+from .model.cfm import STATE_NAMES, cfm_rhs
 
 AFTER = 10.0  # s, start-up transient excluded from the "after" maxima
 
@@ -113,22 +113,7 @@ def acceleration_feasibility(res: SimulationResult, cl: ClosedLoop) -> dict[str,
     ``phi = phi_max`` and the simulated elevator; a deficit ``V_d' - a_max > 0`` cannot be
     tracked by any controller.
     """
-    plant_names = [
-        f"plant_{n}"
-        for n in (
-            "V",
-            "h",
-            "gamma",
-            "alpha",
-            "Q",
-            "eta1",
-            "eta2",
-            "eta3",
-            "eta1_dot",
-            "eta2_dot",
-            "eta3_dot",
-        )
-    ]
+    plant_names = [f"plant_{n}" for n in STATE_NAMES]
     X = np.stack([res.state(n) for n in plant_names], axis=1)
     phi_max = cl.plant_params.input_limits.phi.upper
     U = np.stack([np.full(len(res.t), phi_max), res.signal("delta_e")], axis=1)

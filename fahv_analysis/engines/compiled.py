@@ -41,7 +41,7 @@ from ..blocks.rbf import rbf_square_norm
 from ..blocks.references import constant_qbar_speed, prefilter_rates
 from ..blocks.saturation import saturate_in_mode, saturation_mode
 from ..blocks.velocity import velocity_command, weight_rates_into
-from ..closed_loop import ClosedLoop
+from ..closed_loop import LOGGED_SIGNALS, ClosedLoop
 from ..kernel import kernel
 from ..model import vector as pv
 from ..model.cfm import STATE_NAMES, cfm_rhs_kernel
@@ -121,38 +121,8 @@ M_SAT_PHI, M_SAT_DE, M_XI_PHI, M_XI_DE, M_SIG_PHI, M_SIG_DE = range(6)
 N_MODES = 6
 AUTO = 99
 
-# ---- logged signals (names as in closed_loop.closed_loop_outputs) ----
-SIGNAL_NAMES = (
-    "V_d",
-    "V_d_dot",
-    "h_d",
-    "h_d_dot",
-    "z_V",
-    "phi_c",
-    "phi",
-    "gamma_d",
-    "gamma_d_dot",
-    "S_gamma",
-    "alpha_d_bar",
-    "alpha_d",
-    "alpha_d_dot",
-    "S_alpha",
-    "Q_d_bar",
-    "Q_d",
-    "Q_d_dot",
-    "S_Q",
-    "u_Q",
-    "delta_e_c",
-    "delta_e",
-    "xi_gamma_sq",
-    "xi_alpha_sq",
-    "xi_Q_sq",
-    "xi_phi",
-    "xi_delta_e",
-    "varphi_hat",
-    "sigma_phi",
-    "sigma_delta_e",
-)
+# ---- logged signals (closed_loop.LOGGED_SIGNALS; the G_ constants index them) ----
+SIGNAL_NAMES = LOGGED_SIGNALS
 (
     G_V_D,
     G_V_D_DOT,

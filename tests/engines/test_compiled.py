@@ -32,3 +32,18 @@ def test_compiled_matches_interconnect(closed_loops, nominal_trim, design, refer
     for k, name in enumerate(SIGNAL_NAMES):
         if name in labels:
             assert sig[k] == pytest.approx(y_ref[labels.index(name)], rel=1e-13, abs=1e-13), name
+
+
+def test_signal_index_constants_follow_the_names():
+    from fahv_analysis.engines import compiled as c
+
+    for k, name in enumerate(c.SIGNAL_NAMES):
+        const = "G_" + {
+            "delta_e_c": "DELTA_E_C",
+            "delta_e": "DELTA_E",
+            "xi_delta_e": "XI_DE",
+            "varphi_hat": "VARPHI",
+            "sigma_delta_e": "SIGMA_DE",
+        }.get(name, name.upper())
+        assert getattr(c, const) == k, name
+    assert c.N_SIGNALS == len(c.SIGNAL_NAMES)
