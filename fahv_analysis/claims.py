@@ -96,6 +96,32 @@ def _feasibility_text(m: dict) -> str:
     )
 
 
+def _only_phi_saturates(r: ClaimRow, runs: dict[str, dict | None], g: str) -> None:
+    """C5 / C10: phi saturates and delta_e stays within its limits, per case."""
+    if any(runs[c] is None for c in ("I", "II")):
+        r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
+        return
+    parts, per, reasons = [], {}, []
+    for c in ("I", "II"):
+        m = runs[c]
+        sp, sd = m["saturation"]["phi"], m["saturation"]["delta_e"]
+        parts.append(
+            f"{c}: phi sat {sp['total_time_s']:.1f} s, delta_e sat {sd['total_time_s']:.2f} s"
+        )
+        per[f"case {c}"] = sp["saturates"] and not sd["saturates"] and not _diverged(m)
+        if sd["saturates"]:
+            first = sd["intervals"][0]
+            reasons.append(
+                f"case {c}: delta_e saturates ({len(sd['intervals'])} interval(s), "
+                f"first {first[0]:.2f}-{first[1]:.2f} s)"
+            )
+        if _diverged(m):
+            reasons.append(f"case {c} diverged: {_div_text(m)}")
+    r.ours[g] = "; ".join(parts)
+    r.verdict[g] = _verdict(per)
+    r.reason[g] = "; ".join(reasons)
+
+
 def claims_table(
     runs: Mapping[RunKey, dict],
     gain_sets: tuple[str, ...],
@@ -180,31 +206,7 @@ def claims_table(
                         text.append(f"case {c} diverged: {_div_text(m)}")
                 r.reason[g] = "; ".join(text)
         # C5
-        r = by["C5"]
-        if any(s1[c] is None for c in ("I", "II")):
-            r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
-        else:
-            parts, per = [], {}
-            reasons = []
-            for c in ("I", "II"):
-                m = s1[c]
-                sp, sd = m["saturation"]["phi"], m["saturation"]["delta_e"]
-                parts.append(
-                    f"{c}: phi sat {sp['total_time_s']:.1f} s, delta_e sat "
-                    f"{sd['total_time_s']:.2f} s"
-                )
-                per[f"case {c}"] = sp["saturates"] and not sd["saturates"] and not _diverged(m)
-                if sd["saturates"]:
-                    first = sd["intervals"][0]
-                    reasons.append(
-                        f"case {c}: delta_e saturates ({len(sd['intervals'])} "
-                        f"interval(s), first {first[0]:.2f}-{first[1]:.2f} s)"
-                    )
-                if _diverged(m):
-                    reasons.append(f"case {c} diverged: {_div_text(m)}")
-            r.ours[g] = "; ".join(parts)
-            r.verdict[g] = _verdict(per)
-            r.reason[g] = "; ".join(reasons)
+        _only_phi_saturates(by["C5"], s1, g)
         # C6
         r = by["C6"]
         if any(s1[c] is None for c in ("I", "II")):
@@ -301,26 +303,7 @@ def claims_table(
             )
             r.reason[g] = "; ".join(reasons)
         # C10
-        r = by["C10"]
-        if any(s3[c] is None for c in ("I", "II")):
-            r.ours[g], r.verdict[g], r.reason[g] = "n/a", "not evaluated", "run missing"
-        else:
-            parts, per, reasons = [], {}, []
-            for c in ("I", "II"):
-                m = s3[c]
-                sp, sd = m["saturation"]["phi"], m["saturation"]["delta_e"]
-                parts.append(
-                    f"{c}: phi sat {sp['total_time_s']:.1f} s, delta_e sat "
-                    f"{sd['total_time_s']:.2f} s"
-                )
-                per[f"case {c}"] = sp["saturates"] and not sd["saturates"] and not _diverged(m)
-                if sd["saturates"]:
-                    reasons.append(f"case {c}: delta_e saturates")
-                if _diverged(m):
-                    reasons.append(f"case {c} diverged: {_div_text(m)}")
-            r.ours[g] = "; ".join(parts)
-            r.verdict[g] = _verdict(per)
-            r.reason[g] = "; ".join(reasons)
+        _only_phi_saturates(by["C10"], s3, g)
         # C11
         r = by["C11"]
         pairs = [(s1["I"], s1["II"], "S1"), (s3["I"], s3["II"], "S3")]
