@@ -9,7 +9,8 @@ Measures, on this machine and in one run of this script:
   closed loop over the first 5 s (the python-control engine is too slow for 300 s; the
   ratio of the 5-s wall times is reported, and the 300-s estimate of the python-control
   engine is that time scaled by 60, which is optimistic for it: the start-up transient is
-  the easy part for a fixed-step method);
+  the easy part for a fixed-step method); the same comparison over 30 s at rtol 1e-8
+  shows how the ratio moves with the horizon;
 - all eight paper runs (scenarios 1-4 x cases I, II) in two parallel processes.
 Writes ``benchmarks/results/scenarios.json``.
 """
@@ -44,7 +45,7 @@ def one_run(scenario: int, case: str, gains: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def engines_side_by_side(horizon: float = 5.0) -> dict:
+def engines_side_by_side(horizon: float = 5.0, rtols: tuple[float, ...] = (1e-10, 1e-8)) -> dict:
     import numpy as np
 
     from fahv_analysis.engines.control_engine import simulate_control
@@ -67,7 +68,7 @@ def engines_side_by_side(horizon: float = 5.0) -> dict:
     t_fast = time.perf_counter() - t
     out = {"horizon_s": horizon, "fast_s": t_fast, "fast_step_s": spec.step}
     ref = None
-    for rtol in (1e-10, 1e-8):
+    for rtol in rtols:
         t = time.perf_counter()
         ctrl = simulate_control(cl, x0, u, horizon, rtol=rtol)
         t_ctrl = time.perf_counter() - t
@@ -80,7 +81,7 @@ def engines_side_by_side(horizon: float = 5.0) -> dict:
                 np.max(np.abs(fast.plant("V") - ctrl.plant("V")))
             ),
         }
-    out["fast_max_abs_V_error_vs_rtol1e-10_ftps"] = float(
+    out[f"fast_max_abs_V_difference_vs_rtol{rtols[0]:g}_ftps"] = float(
         np.max(np.abs(fast.plant("V") - ref.plant("V")))
     )
     return out
@@ -107,6 +108,7 @@ def main() -> None:
         "one_run_s1_caseII_retuned": one_run(1, "II", "retuned"),
         "one_run_s1_nominal_paper": one_run(1, "nominal", "paper"),
         "engines_side_by_side": engines_side_by_side(),
+        "engines_side_by_side_30s": engines_side_by_side(30.0, (1e-8,)),
         "eight_runs_parallel": eight_runs(2),
     }
     path = record("scenarios", data)
