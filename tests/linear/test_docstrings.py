@@ -17,6 +17,10 @@ MODULES = (
     "fahv_analysis.linear.point_margins",
     "fahv_analysis.linear.envelope_margins",
     "fahv_analysis.figures.margins",
+    "fahv_analysis.montecarlo.campaign",
+    "fahv_analysis.montecarlo.statistics",
+    "fahv_analysis.montecarlo.worst_case",
+    "fahv_analysis.montecarlo.summary",
 )
 
 

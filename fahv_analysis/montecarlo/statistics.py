@@ -1,0 +1,202 @@
+"""Statistics of a campaign's rows.
+
+- Outcome distributions: median, 5th/95th percentiles, mean, max of max|z_V| [ft/s],
+  max|z_h| [ft], max|S_gamma| [rad] and the saturation times of phi and delta_e [s], over
+  all runs that produced metrics and over the runs that did not depart.
+- The fraction of runs that departed (the engine's hard stop: a state left its admissible
+  range or the integration failed), with the Wilson 95 % interval.
+- Sensitivity: Spearman rank correlation of every uncertain coefficient's direction s_k
+  with every outcome (``scipy.stats.spearmanr``), with its p-value, and for departure the
+  point-biserial (Pearson) correlation of s_k with the 0/1 outcome; coefficients ranked by
+  the largest absolute correlation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from ..model.uncertainty import UNCERTAIN_KEYS
+from .campaign import SAMPLE_PREFIX
+
+#: statuses of runs that produced metrics ("diverged", "failed": the run departed)
+MEASURED = ("ok", "diverged", "failed")
+
+#: outcome column -> (label, unit)
+OUTCOMES: dict[str, tuple[str, str]] = {
+    "max_abs_z_V": ("max |z_V|", "ft/s"),
+    "max_abs_z_h": ("max |z_h|", "ft"),
+    "max_abs_S_gamma": ("max |S_gamma|", "rad"),
+    "saturation.phi.total_time_s": ("phi saturated", "s"),
+    "saturation.delta_e.total_time_s": ("delta_e saturated", "s"),
+}
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    successes : int
+        Number of events (for example departed runs).
+    n : int
+        Number of trials (> 0).
+    confidence : float
+        Two-sided confidence level.
+    """
+    if n <= 0:
+        raise ValueError(f"wilson_interval needs n > 0, got {n}")
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must lie in [0, n] = [0, {n}], got {successes}")
+    z = float(stats.norm.ppf(0.5 + confidence / 2.0))
+    phat = successes / n
+    denom = 1.0 + z * z / n
+    centre = (phat + z * z / (2 * n)) / denom
+    half = z * math.sqrt(phat * (1 - phat) / n + z * z / (4 * n * n)) / denom
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)  # exact ends at k = 0 and k = n
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
+
+
+def _values(rows: Sequence[dict[str, Any]], col: str) -> np.ndarray:
+    out = []
+    for r in rows:
+        v = r.get(col)
+        if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
+            out.append(float(v))
+    return np.asarray(out)
+
+
+def describe(values: np.ndarray) -> dict[str, Any]:
+    """n, mean, median, p05, p95, min, max of an array (None entries when empty)."""
+    if values.size == 0:
+        return {"n": 0, "mean": None, "median": None, "p05": None, "p95": None,
+                "min": None, "max": None}  # fmt: skip
+    return {
+        "n": int(values.size),
+        "mean": float(np.mean(values)),
+        "median": float(np.median(values)),
+        "p05": float(np.percentile(values, 5)),
+        "p95": float(np.percentile(values, 95)),
+        "min": float(np.min(values)),
+        "max": float(np.max(values)),
+    }
+
+
+def sample_matrix(rows: Sequence[dict[str, Any]]) -> np.ndarray:
+    """The directions s (one row per run, one column per uncertain coefficient)."""
+    return np.array([[float(r[f"{SAMPLE_PREFIX}{k}"]) for k in UNCERTAIN_KEYS] for r in rows])
+
+
+def rank_correlations(
+    rows: Sequence[dict[str, Any]], outcomes: Sequence[str] | None = None
+) -> list[dict[str, Any]]:
+    """Spearman rank correlation of each s_k with each outcome, and the correlation of s_k
+    with departure (0/1). One entry per (coefficient, outcome), sorted by |rho|, largest
+    first. Outcomes constant over the runs give no entry.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Campaign rows (runs with status ``error`` are left out).
+    outcomes : sequence of str, optional
+        Outcome columns (default :data:`OUTCOMES`); departure is always added.
+    """
+    outcomes = list(OUTCOMES) if outcomes is None else list(outcomes)
+    result = []
+    measured = [r for r in rows if r.get("status") in MEASURED]
+    if len(measured) >= 3:
+        S = sample_matrix(measured)
+        dep = np.array([0.0 if r["status"] == "ok" else 1.0 for r in measured])
+        targets: list[tuple[str, np.ndarray, str]] = []
+        for col in outcomes:
+            y = np.array([float(r[col]) if r.get(col) is not None else np.nan for r in measured])
+            targets.append((col, y, "spearman"))
+        targets.append(("departed", dep, "pearson (point-biserial)"))
+        for col, y, method in targets:
+            ok = np.isfinite(y)
+            if ok.sum() < 3 or np.ptp(y[ok]) == 0:
+                continue
+            for j, key in enumerate(UNCERTAIN_KEYS):
+                x = S[ok, j]
+                if method == "spearman":
+                    r = stats.spearmanr(x, y[ok])
+                else:
+                    r = stats.pearsonr(x, y[ok])
+                rho, pval = float(r.statistic), float(r.pvalue)
+                result.append(
+                    {
+                        "coefficient": key,
+                        "outcome": col,
+                        "method": method,
+                        "rho": rho,
+                        "p_value": pval,
+                        "n": int(ok.sum()),
+                    }  # fmt: skip
+                )
+    result.sort(key=lambda e: -abs(e["rho"]))
+    return result
+
+
+def campaign_statistics(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The statistics of the module docstring (JSON-able).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Campaign rows.
+    """
+    n = len(rows)
+    counts = {s: sum(1 for r in rows if r.get("status") == s) for s in (*MEASURED, "error")}
+    measured = sum(counts[s] for s in MEASURED)
+    departed = measured - counts["ok"]
+    survived = [r for r in rows if r.get("status") == "ok"]
+    out: dict[str, Any] = {"runs": n, "status_counts": counts, "departed": departed}
+    if measured:
+        lo, hi = wilson_interval(departed, measured)
+        out["departed_fraction"] = departed / measured
+        out["departed_fraction_ci95"] = [lo, hi]
+    else:
+        out["departed_fraction"] = None
+        out["departed_fraction_ci95"] = None
+    dep_times = _values([r for r in rows if r.get("departed") is True], "departure_time_s")
+    out["departure_time_s"] = describe(dep_times)
+    out["outcomes"] = {
+        col: {
+            "label": label,
+            "unit": unit,
+            "all_runs": describe(_values([r for r in rows if r.get("status") != "error"], col)),
+            "survivors": describe(_values(survived, col)),
+        }
+        for col, (label, unit) in OUTCOMES.items()
+    }
+    corr = rank_correlations(rows)
+    out["sensitivity"] = corr
+    ranking: dict[str, float] = {}
+    for e in corr:
+        ranking[e["coefficient"]] = max(ranking.get(e["coefficient"], 0.0), abs(e["rho"]))
+    out["coefficient_ranking"] = sorted(
+        ({"coefficient": k, "max_abs_rho": v} for k, v in ranking.items()),
+        key=lambda e: -e["max_abs_rho"],
+    )
+    worst = sorted(
+        (r for r in rows if r.get("status") in MEASURED),
+        key=lambda r: (r["status"] == "ok", -(r.get("max_abs_z_V") or 0.0)),
+    )
+    out["worst_runs"] = [
+        {
+            "run": r["run"],
+            "status": r["status"],
+            "max_abs_z_V": r.get("max_abs_z_V"),
+            "departure_time_s": r.get("departure_time_s"),
+        }  # fmt: skip
+        for r in worst[:5]
+    ]
+    out["errors"] = [
+        {"run": r["run"], "error": r.get("error", "")} for r in rows if r.get("status") == "error"
+    ][:20]
+    return out
