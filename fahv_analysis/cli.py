@@ -715,7 +715,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         args.scenario, args.case, args.runs, args.seed, args.gains, args.design,
         args.horizon, args.step, args.dt_out,
     )  # fmt: skip
-    workers = args.workers if args.workers is not None else (2 if args.dask else 1)
+    import os
+
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     backend = make_backend(workers, args.dask)
     out = _out(
         args, f"montecarlo/s{spec.scenario}_case{spec.case}_{Path(spec.gains).stem}_seed{spec.seed}"
@@ -1077,7 +1079,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         metavar="N",
-        help="local worker processes (default 1; with --dask local: 2 worker processes)",
+        help="worker processes: a local process pool (default: one per CPU; 1 runs in "
+        "this process), or the LocalCluster's workers with --dask local",
     )
     p.add_argument(
         "--dask",

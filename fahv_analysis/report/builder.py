@@ -26,6 +26,8 @@ from .. import __version__
 from ..io import ensure_dir, write_csv, write_json
 from ..params import load_parameters, parameter_hash, provenance_table
 from ..params.gains import GAIN_SECTIONS, gains_to_mapping, load_gains
+from .montecarlo_section import section_montecarlo, stage_montecarlo
+from .montecarlo_section import summary_bullet as mc_summary_bullet
 from .stages import StageResult, run_stage
 
 FULL = {
@@ -34,6 +36,10 @@ FULL = {
     "horizon": 300.0,
     "verify_grid": (10, 10),
     "e13_horizon": 3.0,
+    "mc_runs": 48,
+    "mc_worst_evals": 10,
+    "mc_margin_samples": 100,
+    "mc_margin_evals": 200,
 }
 QUICK = {
     "envelope_grid": (10, 10),
@@ -41,6 +47,10 @@ QUICK = {
     "horizon": 20.0,
     "verify_grid": (3, 3),
     "e13_horizon": 0.5,
+    "mc_runs": 8,
+    "mc_worst_evals": 3,
+    "mc_margin_samples": 12,
+    "mc_margin_evals": 30,
 }
 FIGURE_FORMATS = ("svg", "pdf", "png")
 
@@ -504,7 +514,16 @@ def build_report(
     p_hash = parameter_hash(params)
     g_hash = {g: json.dumps(gains_to_mapping(load_gains(g)), sort_keys=True) for g in gain_sets}
     stages: list[StageResult] = []
-    plan = ["provenance", "diagram", "envelope", "scenarios", "errata", "margins", "verification"]
+    plan = [
+        "provenance",
+        "diagram",
+        "envelope",
+        "scenarios",
+        "errata",
+        "margins",
+        "verification",
+        "montecarlo",
+    ]
     bar = tqdm(total=len(plan), desc="report", unit="stage", disable=not progress)
 
     def done(stage: StageResult) -> StageResult:
@@ -589,6 +608,15 @@ def build_report(
             stage_verification(params_file, gain_sets, settings["verify_grid"], s_scen.directory),
         )
     )
+    mc_settings = {k: settings[k] for k in settings if k.startswith("mc_") or k == "horizon"}
+    s_mc = done(
+        run_stage(
+            "montecarlo",
+            {"params": p_hash, "gains": g_hash, **mc_settings},
+            cache_root,
+            stage_montecarlo(params_file, gain_sets, mc_settings, workers),
+        )
+    )
     bar.close()
 
     assets = _Assets(run_dir)
@@ -600,6 +628,7 @@ def build_report(
         section_claims(s_scen, assets, gain_sets),
         section_margins(s_marg, assets, gain_sets),
         section_verification(s_ver, assets, gain_sets),
+        section_montecarlo(s_mc, assets, gain_sets),
         section_errata(s_err, assets, gain_sets),
     ]
     wall = time.perf_counter() - t_start
@@ -607,7 +636,9 @@ def build_report(
         params_file, gain_sets, stages, {**settings, "quick": quick, "workers": workers}, wall
     )
     write_json(man, run_dir / "manifest.json")
-    sections.insert(0, section_summary(s_scen, s_err, s_marg, s_ver, s_env, gain_sets))
+    summary = section_summary(s_scen, s_err, s_marg, s_ver, s_env, gain_sets)
+    summary.bullets.extend(mc_summary_bullet(s_mc, g) for g in gain_sets)
+    sections.insert(0, summary)
     sections.append(section_manifest(man))
     env = Environment(
         loader=FileSystemLoader(str(resources.files("fahv_analysis.report").joinpath("templates"))),

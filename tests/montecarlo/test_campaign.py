@@ -102,7 +102,7 @@ def test_a_killed_campaign_resumes(tmp_path, params, serial_campaign):
     spec = replace(SMALL, runs=40, horizon=3.0)
     cmd = [sys.executable, "-m", "fahv_analysis.cli", "montecarlo", "--runs", "40",
            "--seed", str(SMALL.seed), "--horizon", "3.0", "--out", str(out),
-           "--no-progress", "--no-figures"]  # fmt: skip
+           "--workers", "1", "--no-progress", "--no-figures"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rows_file = out / "runs.jsonl"
     deadline = time.monotonic() + 120

@@ -20,6 +20,7 @@ SECTIONS = (
     "Claims of the paper",
     "Linearization and stability margins",
     "Certificates, ultimate bounds",
+    "Monte Carlo robustness",
     "Errata of the paper",
     "Run manifest",
 )
@@ -100,6 +101,22 @@ def test_claims_table_has_one_row_per_claim(quick_report):
     assert claims == sorted(c for c, _, _ in CLAIMS)
     # one row per claim and gain set
     assert len(rows) == 2 * len(CLAIMS)
+
+
+def test_montecarlo_section_matches_its_runs(quick_report):
+    import csv
+
+    _, _, run = quick_report
+    md = (run / "report.md").read_text()
+    part = md[md.index("Monte Carlo robustness") : md.index("Errata of the paper")]
+    for g in ("paper", "retuned"):
+        with (run / "tables" / f"mc_runs_{g}.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        assert [int(r["run"]) for r in rows] == list(range(8))
+        departed = sum(r["status"] != "ok" for r in rows)
+        assert f"| {g} | 8 | {departed} |" in part
+        assert f"figures/mc_distributions_{g}.svg" in part
+    assert "Worst-case searches against the deterministic cases" in part
 
 
 def test_manifest(quick_report):
