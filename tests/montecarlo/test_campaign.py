@@ -68,6 +68,22 @@ def test_dask_local_cluster_gives_the_same_table(serial_campaign, tmp_path, para
     assert os.getpid() not in {r["worker"] for r in res.rows}
 
 
+def test_dask_scheduler_address_gives_the_same_table(serial_campaign, tmp_path, params):
+    """``--dask tcp://HOST:PORT``: connect to a running scheduler (here a LocalCluster's)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        res = run_campaign(SMALL, tmp_path / "tcp", params=params, backend=DaskBackend(address))
+    assert res.complete and address in res.backend
+    assert (tmp_path / "tcp" / "runs.csv").read_bytes() == (
+        serial_campaign.directory / "runs.csv"
+    ).read_bytes()
+
+
 def test_dask_rejects_a_malformed_address():
     pytest.importorskip("distributed")
     with pytest.raises(ValueError, match="tcp://HOST:PORT"):
