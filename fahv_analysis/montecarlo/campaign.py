@@ -36,7 +36,7 @@ from ..model.uncertainty import (
 from ..params import ParameterSet, default_parameters
 from ..params.gains import GainSet, gains_from_mapping, gains_to_mapping, load_gains
 from ..params.loader import parameters_from_mapping, parameters_to_mapping
-from ..scenarios import DEFAULT_STEP, DESIGNS, load_scenarios
+from ..scenarios import DEFAULT_STEP, load_scenarios
 
 #: column of the sample coefficient ``key`` in a row
 SAMPLE_PREFIX = "s."
@@ -97,25 +97,20 @@ class CampaignSpec:
     dt_out: float = 0.1
 
     def __post_init__(self) -> None:
-        scenarios = load_scenarios()
-        if self.scenario not in scenarios:
-            raise ValueError(
-                f"campaign: unknown scenario {self.scenario!r}; have {sorted(scenarios)}"
-            )
+        from ..scenarios import RunSpec
+
         if self.case not in ("I", "II"):
             raise ValueError(f"campaign: case must be 'I' or 'II' (sets p), got {self.case!r}")
         if not isinstance(self.runs, int) or self.runs < 1:
             raise ValueError(f"campaign: runs must be a positive integer, got {self.runs!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"campaign: seed must be an integer >= 0, got {self.seed!r}")
-        if self.design is not None and self.design not in DESIGNS:
-            raise ValueError(f"campaign: unknown design {self.design!r}; expected one of {DESIGNS}")
-        for name in ("step", "dt_out"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"campaign: {name} must be finite and > 0, got {v!r}")
-        if self.horizon is not None and not (np.isfinite(self.horizon) and self.horizon > 0):
-            raise ValueError(f"campaign: horizon must be finite and > 0, got {self.horizon!r}")
+        run = RunSpec(self.scenario, self.case, self.design, self.gains, "fast", self.horizon,
+                      self.step, self.dt_out)  # fmt: skip
+        try:
+            run.validate(load_scenarios())  # scenario, design, step, dt_out, horizon
+        except ValueError as exc:
+            raise ValueError(f"campaign: {exc}") from None
         if self.step >= self.dt_out:
             raise ValueError(
                 f"campaign: step ({self.step!r} s) must be smaller than dt_out ({self.dt_out!r} s)"
