@@ -718,6 +718,11 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     import os
 
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    for name in ("worst_case_evals", "margin_evals"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.margin_samples < 0:
+        raise ValueError(f"--margin-samples must be >= 0, got {args.margin_samples}")
     backend = make_backend(workers, args.dask)
     out = _out(
         args, f"montecarlo/s{spec.scenario}_case{spec.case}_{Path(spec.gains).stem}_seed{spec.seed}"

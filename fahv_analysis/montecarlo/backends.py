@@ -191,9 +191,19 @@ class DaskBackend:
 
 
 def make_backend(workers: int = 1, dask: str | None = None) -> Backend:
-    """The backend of the command-line options ``--workers N`` and ``--dask ADDRESS``."""
+    """The backend of the command-line options ``--workers N`` and ``--dask ADDRESS``.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes (>= 1; 1 without ``dask`` runs in this process).
+    dask : str, optional
+        ``"local"`` or a scheduler address (:class:`DaskBackend`).
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
     if dask is not None:
-        return DaskBackend(dask, workers=max(int(workers), 1))
-    if workers <= 1:
+        return DaskBackend(dask, workers=workers)
+    if workers == 1:
         return SerialBackend()
     return ProcessPoolBackend(int(workers))

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..io import ensure_dir, write_csv, write_json
+from ..model.uncertainty import CASE_SIZES
 from .campaign import CampaignResult
 from .statistics import campaign_statistics
 
@@ -37,7 +38,7 @@ def summary_lines(stats: dict[str, Any], spec: dict[str, Any]) -> list[str]:
     """
     c = stats["status_counts"]
     lines = [
-        f"Scenario {spec['scenario']}, p = {0.3 if spec['case'] == 'I' else 0.2:g} (case "
+        f"Scenario {spec['scenario']}, p = {CASE_SIZES[spec['case']]:g} (case "
         f"{spec['case']} size, directions s_k uniform in [-1, 1]), gains {spec['gains']}, "
         f"seed {spec['seed']}, {stats['runs']} runs of {spec.get('horizon') or 'the scenario'}"
         f"{' s' if spec.get('horizon') else ' horizon'}, fast engine step {spec['step']:g} s.",

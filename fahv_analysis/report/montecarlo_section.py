@@ -91,12 +91,14 @@ def section_montecarlo(stage: StageResult, assets, gain_sets: list[str]):
 
     s = Section("montecarlo", "Monte Carlo robustness and worst-case uncertainty")
     sm = stage.summary
+    step_ms = 1e3 * sm["gains"][gain_sets[0]]["spec"]["step"]
     st0 = sm["settings"]
     s.paragraphs.append(
         f"Scenario 1 with the plant perturbed by c_k (1 + p s_k), p = 0.3 (the size of case I), "
         f"s_k uniform in [-1, 1] for the 14 uncertain coefficients of SPEC 3.6, seed 7, "
-        f"{st0['mc_runs']} runs per gain set of {st0['horizon']:g} s (the fast engine, 2-ms "
-        "step). Run k depends only on (seed, k): the table is identical whatever the backend "
+        f"{st0['mc_runs']} runs per gain set of {st0['horizon']:g} s (the fast engine, "
+        f"{step_ms:g}-ms step)."
+        " Run k depends only on (seed, k): the table is identical whatever the backend "
         "or number of workers. A run departs when the engine stops it (a state leaves its "
         "admissible range). This is a sample of the full campaign of `fahv montecarlo` "
         "(1000 runs by default); the departure fraction carries its Wilson 95 % interval."

@@ -49,6 +49,12 @@ def test_montecarlo_bad_input_is_one_line_error(tmp_path, capsys):
     assert "runs must be a positive integer, got 0" in capsys.readouterr().err
     assert main(["montecarlo", "--runs", "1", "--dask", "localhost", "--out", str(tmp_path)]) == 2
     assert "tcp://HOST:PORT" in capsys.readouterr().err
+    assert main(["montecarlo", "--runs", "1", "--workers", "0", "--out", str(tmp_path)]) == 2
+    assert "--workers must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert (
+        main(["montecarlo", "--runs", "1", "--worst-case-evals", "0", "--out", str(tmp_path)]) == 2
+    )
+    assert "--worst-case-evals must be >= 1, got 0" in capsys.readouterr().err
     assert main(["montecarlo", "--runs", "1", "--horizon", "0.2", "--out", str(tmp_path),
                  "--no-progress"]) == 0  # fmt: skip
     capsys.readouterr()
