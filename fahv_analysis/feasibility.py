@@ -147,6 +147,15 @@ class ReferenceDemand:
     def __len__(self) -> int:
         return len(self.t)
 
+    def subset(self, index: np.ndarray | slice | int) -> ReferenceDemand:
+        """The demands at some of the samples (``index`` into the sample axis)."""
+        idx = np.atleast_1d(np.arange(len(self.t))[index])
+        arrays = {
+            name: getattr(self, name)[idx]
+            for name in ("t", "V_d", "V_d_dot", "h_d", "h_d_dot", "h_d_ddot", "gamma_d")
+        }
+        return ReferenceDemand(**arrays, gamma_d_dot=self.gamma_d_dot[idx], label=self.label)
+
 
 def demand_from_reference(
     t: np.ndarray,
@@ -668,9 +677,12 @@ class FeasibilityResult:
     @property
     def flyable(self) -> bool | None:
         """Flyable by some controller within tolerance (SPEC 7.7); None when a sample
-        was not settled."""
+        was not settled. A one-sample demand (:func:`point_demand`) has nothing to
+        integrate: it is flyable when it is feasible."""
         if not self.ok:
             return None
+        if len(self.t) == 1:  # nothing to integrate: a single demand is met or it is not
+            return bool(self.feasible[0])
         return self.pitch_balance_everywhere and self.max_velocity_error <= self.velocity_tolerance
 
     def peak_deficit(self) -> dict[str, float] | None:
@@ -711,6 +723,8 @@ class FeasibilityResult:
         if bad.size:
             k = int(bad[0])
             return f"not flyable: at t = {self.t[k]:.1f} s {self.reason[k]}"
+        if len(self.t) == 1 and not self.feasible[0]:
+            return f"not flyable: at t = {self.t[0]:.1f} s {self.reason[0]}"
         err = self.max_velocity_error
         pk = self.peak_deficit()
         if err > tol:
