@@ -253,8 +253,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from .runs import (
+        claims_inputs,
         default_specs,
-        equilibrium_offsets,
+        feasibility_json,
         half_step_specs,
         run_batch,
         step_convergence,
@@ -332,8 +333,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not args.no_figures:
         write_figures(docs, out, params)
     if args.all:
-        offsets = {g: equilibrium_offsets(g, params) for g in gain_sets}
-        write_claims(docs, out, gain_sets, offsets)
+        inputs = claims_inputs(docs, gain_sets, params)
+        write_json(inputs["offsets"], out / "equilibrium_offsets.json")
+        write_json(feasibility_json(inputs["feasibility"]), out / "feasibility.json")
+        write_claims(docs, out, gain_sets, **inputs)
     write_json(summary, out / "summary.json")
     if args.json:
         print(json.dumps(to_jsonable(summary), indent=2))

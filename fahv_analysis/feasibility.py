@@ -176,6 +176,8 @@ def demand_from_reference(
         Speed reference [ft/s] and its rate [ft/s^2].
     h_d, h_d_dot, h_d_ddot : array_like
         Altitude reference [ft] and its derivatives [ft/s, ft/s^2].
+    label : str
+        Name of the reference.
 
     Raises
     ------
@@ -292,9 +294,18 @@ def scenario_reference(
 def point_demand(
     V: float, h: float, gamma: float = 0.0, V_dot: float = 0.0, gamma_dot: float = 0.0
 ) -> ReferenceDemand:
-    """A one-sample demand at a flight condition (speed [ft/s], altitude [ft],
-    flight-path angle [rad]) with acceleration ``V_dot`` [ft/s^2] and flight-path rate
-    ``gamma_dot`` [rad/s] (e.g. zero demand at the Table-2 point: its trim)."""
+    """A one-sample demand at a flight condition (e.g. zero demand at the Table-2 point:
+    its trim).
+
+    Parameters
+    ----------
+    V, h, gamma : float
+        Speed [ft/s], altitude [ft] and flight-path angle [rad].
+    V_dot : float
+        Demanded acceleration [ft/s^2].
+    gamma_dot : float
+        Demanded flight-path rate [rad/s] (Q = gamma_dot).
+    """
     vals = {"V": V, "h": h, "gamma": gamma, "V_dot": V_dot, "gamma_dot": gamma_dot}
     for name, v in vals.items():
         if not np.isfinite(v):

@@ -6,8 +6,14 @@ its initial adaptive states). Saturation intervals of phi and delta_e are where 
 *commanded* input is at or beyond a limit of Table 3; with the fast engine their ends are
 the located switching events (exact), otherwise the output samples. Divergence: the
 engine's hard stop and the first time a state leaves the admissible box of Table 1.
-Feasibility (claims C1, C2): the reference's acceleration against the acceleration the
-vehicle can give at phi_max along the simulated trajectory.
+For a diverged run, ``before_departure`` holds the maxima up to the departure (the first
+time a state leaves Table 1, else the engine's stop): numbers computed after a departure
+describe the divergence, not the controller or the vehicle.
+
+``feasibility`` is a diagnostic *of the run*: the acceleration phi_max would give at the
+simulated state, up to the departure. It is not the vehicle's capability along the
+reference (that is :mod:`fahv_analysis.feasibility`, SPEC 7.7, which the claims table
+uses).
 """
 
 from __future__ import annotations
@@ -106,31 +112,66 @@ def admissible_box_exit(res: SimulationResult, cl: ClosedLoop) -> dict[str, Any]
     return first
 
 
-def acceleration_feasibility(res: SimulationResult, cl: ClosedLoop) -> dict[str, Any]:
-    """The reference's acceleration V_d' against what phi_max gives along the trajectory.
+def departure_time(res: SimulationResult, cl: ClosedLoop) -> float | None:
+    """Time [s] a diverged run departs: its first exit from Table 1, else the time the
+    engine stopped it; None for a run that did not diverge."""
+    if res.status == "ok":
+        return None
+    box = admissible_box_exit(res, cl)
+    return float(box["time_s"]) if box else float(res.t[-1])
+
+
+def acceleration_feasibility(
+    res: SimulationResult, cl: ClosedLoop, until: float | None = None
+) -> dict[str, Any]:
+    """The reference's acceleration V_d' against what phi_max gives at the simulated state,
+    up to ``until`` [s] (the departure of a diverged run; default: the whole run).
 
     ``a_max(t)`` is V' of the (possibly perturbed) plant at the simulated state with
-    ``phi = phi_max`` and the simulated elevator; a deficit ``V_d' - a_max > 0`` cannot be
-    tracked by any controller.
+    ``phi = phi_max`` and the simulated elevator. This is a diagnostic of the run (its
+    state may already be far from the reference), not the vehicle's capability along the
+    reference: that is :func:`fahv_analysis.feasibility.reference_feasibility`.
     """
-    plant_names = [f"plant_{n}" for n in STATE_NAMES]
-    X = np.stack([res.state(n) for n in plant_names], axis=1)
+    n = len(res.t) if until is None else max(1, int(np.searchsorted(res.t, until, "left")))
+    plant_names = [f"plant_{n_}" for n_ in STATE_NAMES]
+    X = np.stack([res.state(n_)[:n] for n_ in plant_names], axis=1)
     phi_max = cl.plant_params.input_limits.phi.upper
-    U = np.stack([np.full(len(res.t), phi_max), res.signal("delta_e")], axis=1)
+    U = np.stack([np.full(n, phi_max), res.signal("delta_e")[:n]], axis=1)
     a_max = cfm_rhs(X, U, cl.plant_params)[:, 0]
-    vd_dot = res.signal("V_d_dot")
+    vd_dot = res.signal("V_d_dot")[:n]
     deficit = vd_dot - a_max
     k_peak = int(np.argmax(vd_dot))
+    dt = float(res.t[1] - res.t[0]) if len(res.t) > 1 else 0.0
     return {
+        "along": "simulated trajectory",
+        "until_s": float(res.t[n - 1]),
         "reference_peak_acceleration_ftps2": float(vd_dot[k_peak]),
         "reference_peak_time_s": float(res.t[k_peak]),
         "available_acceleration_at_peak_ftps2": float(a_max[k_peak]),
         "min_available_acceleration_ftps2": float(np.min(a_max)),
         "max_deficit_ftps2": float(np.max(deficit)),
-        "time_with_deficit_s": float(np.sum(deficit > 0) * (res.t[1] - res.t[0]))
-        if len(res.t) > 1
-        else 0.0,
+        "time_with_deficit_s": float(np.sum(deficit > 0) * dt),
         "feasible": bool(np.max(deficit) <= 0.0),
+    }
+
+
+def before_departure(res: SimulationResult, cl: ClosedLoop, until: float) -> dict[str, Any]:
+    """Maxima of a diverged run up to its departure time ``until`` [s] (exclusive)."""
+    keep = res.t < until
+    if not np.any(keep):
+        keep = np.zeros(len(res.t), dtype=bool)
+        keep[0] = True
+    z_h = res.plant("h") - res.signal("h_d")
+
+    def peak(y):
+        return float(np.max(np.abs(y[keep])))
+
+    return {
+        "until_s": float(until),
+        "max_abs_z_V": peak(res.signal("z_V")),
+        "max_abs_z_h": peak(z_h),
+        "max_abs_S_gamma": peak(res.signal("S_gamma")),
+        "max_abs_eta": max(peak(res.plant(n)) for n in ("eta1", "eta2", "eta3")),
     }
 
 
@@ -201,10 +242,13 @@ def scenario_metrics(res: SimulationResult, cl: ClosedLoop, scenario) -> dict[st
             }
             for name in ("sigma_phi", "sigma_delta_e")
         },
-        "feasibility": acceleration_feasibility(res, cl),
+        "feasibility": acceleration_feasibility(res, cl, departure_time(res, cl)),
         "engine": res.engine,
         "engine_stats": res.stats,
     }
+    t_dep = departure_time(res, cl)
+    m["departure_time_s"] = t_dep
+    m["before_departure"] = None if t_dep is None else before_departure(res, cl, t_dep)
     h_cmd = scenario.h_cmd
     h0 = float(res.plant("h")[0])
     m["time_to_reach_h_s"] = _settle_time(t, res.plant("h"), h_cmd, 0.01 * abs(h_cmd - h0))

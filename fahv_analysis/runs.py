@@ -296,11 +296,16 @@ def write_claims(
     out: Path,
     gain_sets: Sequence[str],
     offsets: dict[str, dict] | None = None,
+    feasibility: dict[tuple[int, str], dict] | None = None,
+    constant_qbar_end_speed: float | None = None,
 ) -> list[Path]:
-    """Claims table as CSV, JSON and Markdown."""
+    """Claims table as CSV, JSON and Markdown (:func:`fahv_analysis.claims.claims_table`;
+    ``feasibility`` maps ``(scenario, case)`` to the reference's feasibility summary)."""
     from .claims import claims_rows_flat, claims_table
 
-    rows = claims_table(runs_by_key(docs), tuple(gain_sets), offsets)
+    rows = claims_table(
+        runs_by_key(docs), tuple(gain_sets), offsets, feasibility, constant_qbar_end_speed
+    )
     flat = claims_rows_flat(rows)
     p1 = write_csv(flat, out / "claims.csv")
     p2 = write_json([asdict(r) for r in rows], out / "claims.json")
@@ -309,8 +314,86 @@ def write_claims(
     return [p1, p2, p3]
 
 
+def claims_inputs(
+    docs: dict[str, dict],
+    gain_sets: Sequence[str],
+    params: ParameterSet | None = None,
+    dt: float = 0.1,
+    extra: Sequence[tuple[int, str]] = (),
+) -> dict[str, Any]:
+    """Everything the claims table needs besides the runs: the equilibrium offsets per gain
+    set, the feasibility of each run's reference for its case's plant (SPEC 7.7) and the
+    constant-qbar reference's end speed.
+
+    The feasibility is computed once per reference (scenarios 1/2 and 3/4 share theirs)
+    and case, over the longest horizon of the runs in ``docs``, at the sample interval
+    ``dt`` [s]; it does not depend on the gains or the design. ``extra`` adds
+    ``(scenario, case)`` pairs (e.g. the nominal plant, for the report) over the longest
+    horizon of that scenario's runs.
+
+    Returns
+    -------
+    dict
+        ``offsets`` (gains -> dict), ``feasibility`` ((scenario, case) -> summary),
+        ``constant_qbar_end_speed`` (ft/s or None); pass them to :func:`write_claims`.
+        :func:`feasibility_json` makes the feasibility part JSON-ready.
+    """
+    from .blocks.references import constant_qbar_speed
+    from .feasibility import scenario_feasibility
+
+    params = default_parameters() if params is None else params
+    scenarios = load_scenarios()
+    horizons: dict[tuple[int, str], float] = {}
+    for doc in docs.values():
+        s = doc["spec"]
+        if s.get("sigma0") is not None or s.get("uncertainty") is not None:
+            continue
+        h = s.get("horizon") or scenarios[s["scenario"]].horizon
+        key = (s["scenario"], s["case"])
+        horizons[key] = max(horizons.get(key, 0.0), float(h))
+
+    for number, case in extra:
+        longest = max((h for (n, _), h in horizons.items() if n == number), default=None)
+        horizons.setdefault((number, case), longest or scenarios[number].horizon)
+
+    def signature(number: int) -> tuple:
+        sc = scenarios[number]
+        return (sc.reference, sc.V_cmd, sc.h_cmd, sc.omega_f, sc.zeta_f, sc.qbar_c)
+
+    computed: dict[tuple, dict] = {}
+    feasibility: dict[tuple[int, str], dict] = {}
+    for (number, case), horizon in sorted(horizons.items()):
+        sig = (signature(number), case, horizon)
+        if sig not in computed:
+            res = scenario_feasibility(number, case, params, dt=dt, horizon=horizon)
+            computed[sig] = res.summary()
+        feasibility[(number, case)] = computed[sig]
+    v_end = None
+    qbar = [sc for sc in scenarios.values() if sc.reference == "constant_qbar"]
+    if qbar:
+        atm, sc = params.atmosphere, qbar[0]
+        v_end = float(constant_qbar_speed(sc.h_cmd, 0.0, sc.qbar_c, atm.rho0, atm.h0, atm.hs)[0])
+    return {
+        "offsets": {g: equilibrium_offsets(g, params) for g in gain_sets},
+        "feasibility": feasibility,
+        "constant_qbar_end_speed": v_end,
+    }
+
+
+def feasibility_json(feasibility: dict[tuple[int, str], dict]) -> dict[str, dict]:
+    """``(scenario, case)`` keys as ``"s<N>_case<C>"`` (for JSON)."""
+    return {f"s{n}_case{c}": v for (n, c), v in sorted(feasibility.items())}
+
+
 def equilibrium_offsets(gains_name: str, params: ParameterSet | None = None) -> dict[str, Any]:
-    """Steady offsets of the closed-loop equilibrium at the Table-2 trim (C3/C4 reasons)."""
+    """Steady offsets of the closed-loop equilibrium at the Table-2 trim (C3/C4 reasons).
+
+    Returns z_V [ft/s], z_h [ft], S_gamma, S_alpha, alpha* [rad], the FPA step's gain
+    K_gamma (from the gains and the equilibrium's phi_hat and |xi_gamma|^2) and
+    K_gamma_plain (without the MLP term) [1/s], their products with k_h, and the residual
+    of the exact relation S_gamma = -(alpha* - S_alpha)/K_gamma
+    (:mod:`fahv_analysis.linear.operating_point`).
+    """
     from .closed_loop import build_closed_loop
     from .linear.operating_point import closed_loop_operating_point
     from .trim import trim_level_flight
@@ -322,12 +405,22 @@ def equilibrium_offsets(gains_name: str, params: ParameterSet | None = None) -> 
     cl = build_closed_loop("constrained", params, gains, reference="external")
     op = closed_loop_operating_point(cl, trim)
     ga = gains.altitude
+    off, fpa = op.offsets, op.fpa_step
     return {
-        "z_h": op.offsets["z_h"],
-        "S_gamma": op.offsets["S_gamma"],
-        "z_V": op.offsets["z_V"],
+        "z_h": off["z_h"],
+        "S_gamma": off["S_gamma"],
+        "S_alpha": off["S_alpha"],
+        "z_V": off["z_V"],
         "alpha": trim.alpha,
-        "K_gamma_k_h": -trim.alpha / op.offsets["S_gamma"] * ga.k_h,
+        "V": trim.V,
+        "k_h": ga.k_h,
+        "varphi_hat": fpa["varphi_hat"],
+        "xi_gamma_sq": fpa["xi_gamma_sq"],
+        "K_gamma": fpa["K_gamma"],
+        "K_gamma_plain": fpa["K_gamma_plain"],
+        "K_gamma_k_h": fpa["K_gamma"] * ga.k_h,
+        "K_gamma_plain_k_h": fpa["K_gamma_plain"] * ga.k_h,
+        "relation_residual": off["S_gamma"] + (trim.alpha - off["S_alpha"]) / fpa["K_gamma"],
         "ok": op.ok,
     }
 

@@ -62,17 +62,27 @@ def test_operating_point_offsets_match_spec_expectation(closed_loops, nominal_tr
     op = closed_loop_operating_point(closed_loops[("constrained", "external")], nominal_trim)
     assert op.ok, op.reason
     ga = gains.altitude
-    # SPEC 6: S_gamma = -alpha*/K_gamma, |z_h| = alpha* V / (K_gamma k_h), about 40 ft
-    xi2 = op.x  # K_gamma includes the MLP term; check the relation through S_gamma
-    assert op.offsets["z_h"] == pytest.approx(
-        nominal_trim.V * op.offsets["S_gamma"] / ga.k_h, rel=1e-9
+    off, fpa = op.offsets, op.fpa_step
+    # SPEC 6: no integral action in the FPA (47) or alpha (57) step. Exactly:
+    # S_gamma = -(alpha* - S_alpha)/K_gamma with K_gamma from the gains and the
+    # equilibrium's phi_hat, |xi_gamma|^2; z_h = V S_gamma / k_h
+    a2 = ga.a_gamma**2
+    k_gamma = ga.k_gamma + 0.5 / a2 + 0.5 * a2 + 0.5 * a2 * fpa["varphi_hat"] * fpa["xi_gamma_sq"]
+    assert fpa["K_gamma"] == pytest.approx(k_gamma, rel=1e-12)
+    assert fpa["K_gamma_plain"] * ga.k_h == pytest.approx(12.0, rel=1e-12)  # Table 4
+    assert off["S_alpha"] != 0.0 and abs(off["S_alpha"]) > 1e-4  # the alpha step's offset
+    assert off["S_gamma"] == pytest.approx(
+        -(nominal_trim.alpha - off["S_alpha"]) / fpa["K_gamma"], abs=1e-9
     )
-    assert 30.0 < -op.offsets["z_h"] < 45.0
-    k_plain = ga.k_gamma + 0.5 / ga.a_gamma**2 + 0.5 * ga.a_gamma**2
-    assert -op.offsets["S_gamma"] <= nominal_trim.alpha / k_plain * 1.01
-    assert abs(op.offsets["z_V"]) < 1e-2
+    assert fpa["alpha_d"] == pytest.approx(nominal_trim.alpha - off["S_alpha"], abs=1e-9)
+    assert off["z_h"] == pytest.approx(nominal_trim.V * off["S_gamma"] / ga.k_h, rel=1e-9)
+    assert off["z_h"] == pytest.approx(-37.84, abs=0.005)  # SPEC 6, Table-4 gains
+    # the rough form alpha* V / (K_gamma k_h) ignores S_alpha and is off by ~2 ft
+    rough = nominal_trim.alpha * nominal_trim.V / (fpa["K_gamma_plain"] * ga.k_h)
+    assert abs(rough + off["z_h"]) > 1.0
+    assert abs(off["z_V"]) < 1e-2
     assert op.outside_dead_band == {"xi_phi": True, "xi_delta_e": True}
-    assert xi2.shape == (len(closed_loops[("constrained", "external")].state_names),)
+    assert op.x.shape == (len(closed_loops[("constrained", "external")].state_names),)
 
 
 @pytest.mark.parametrize("design", DESIGNS)

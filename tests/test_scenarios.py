@@ -182,7 +182,26 @@ def _fake_metrics(
     }
 
 
-def test_claims_table_verdicts_follow_the_metrics():
+_OFFSETS = {
+    "g": {
+        "z_h": -37.84,
+        "S_gamma": -0.009645,
+        "S_alpha": 0.002223,
+        "z_V": 1e-4,
+        "alpha": 0.0606,
+        "V": 7846.0,
+        "k_h": 2.0,
+        "varphi_hat": 0.054,
+        "xi_gamma_sq": 0.99,
+        "K_gamma": 6.0537,
+        "K_gamma_plain": 6.0,
+        "K_gamma_k_h": 12.107,
+        "K_gamma_plain_k_h": 12.0,
+    }
+}
+
+
+def _good_runs():
     good = {
         (s, c, d, "g"): _fake_metrics(
             zv=(3.0 if c == "I" else 2.0), t_back=(53 if c == "I" else 63)
@@ -191,16 +210,59 @@ def test_claims_table_verdicts_follow_the_metrics():
         for c in ("I", "II")
     }
     good.update(
-        {
-            (s, c, "unconstrained", "g"): _fake_metrics(status="diverged")
-            for s in (2, 4)
-            for c in ("I", "II")
-        }
+        {(s, c, "unconstrained", "g"): _departed_metrics(4.0) for s in (2, 4) for c in ("I", "II")}
     )
     # C11 needs case I worse than case II
     for s in (1, 3):
         good[(s, "I", "constrained", "g")]["saturation"]["phi"]["total_time_s"] = 50.0
         good[(s, "II", "constrained", "g")]["saturation"]["phi"]["total_time_s"] = 40.0
+    return good
+
+
+def _departed_metrics(t_dep, after=5432.1):
+    """A run that leaves Table 1 at t_dep (alpha) and whose whole-run maxima (after the
+    departure) are ``after``."""
+    m = _fake_metrics(status="diverged", zv=after, zh=after, sg=after)
+    m["divergence"]["left_admissible_box"] = {
+        "time_s": t_dep,
+        "variable": "alpha",
+        "value": 0.1751,
+        "range": [-0.0873, 0.1746],
+    }
+    m["departure_time_s"] = t_dep
+    m["before_departure"] = {
+        "until_s": t_dep,
+        "max_abs_z_V": 0.25,
+        "max_abs_z_h": 3.5,
+        "max_abs_S_gamma": 0.01,
+        "max_abs_eta": 0.6,
+    }
+    m["flexible"]["eta1"]["max"] = after
+    return m
+
+
+_FEAS = {
+    (1, "I"): {
+        "flyable": False,
+        "pitch_balance_everywhere": True,
+        "verdict": "not flyable: ...",
+        "first_infeasible_time_s": 2.1,
+        "peak_deficit": {
+            "time_s": 31.9,
+            "deficit_ftps2": 21.8,
+            "demanded_ftps2": 31.38,
+            "achievable_ftps2": 9.58,
+        },
+        "max_velocity_error_ftps": 1356.9,
+        "max_velocity_lag_time_s": 110.4,
+        "lag_recovered_at_s": 295.4,
+        "t_end_s": 300.0,
+    }
+}
+
+
+def test_claims_table_verdicts_follow_the_metrics():
+    good = _good_runs()
     rows = {r.claim: r for r in claims_table(good, ("g",))}
     assert len(rows) == len(CLAIMS) == 12
     assert all(r.verdict["g"] == "reproduced" for r in rows.values()), {
@@ -208,20 +270,68 @@ def test_claims_table_verdicts_follow_the_metrics():
     }
     bad = dict(good)
     bad[(1, "I", "constrained", "g")] = _fake_metrics(zv=400.0, zh=60.0, de_sat=True)
-    rows = {
-        r.claim: r
-        for r in claims_table(
-            bad,
-            ("g",),
-            {"g": {"z_h": -37.8, "S_gamma": -0.0096, "alpha": 0.0606, "K_gamma_k_h": 12.6}},
-        )
-    }
+    rows = {r.claim: r for r in claims_table(bad, ("g",), _OFFSETS, _FEAS)}
     assert rows["C1"].verdict["g"] == "not reproduced"
+    # the C1 reason comes from the feasibility along the reference
+    assert "deficit up to 21.80 ft/s^2 at t = 31.9 s" in rows["C1"].reason["g"]
+    assert "no controller keeps it below 11 ft/s" in rows["C1"].reason["g"]
     for claim in ("C3", "C5"):  # case II still satisfies them
         assert rows[claim].verdict["g"] == "partly reproduced (case II)"
-    assert "no integral action" in rows["C3"].reason["g"]
+    c3 = rows["C3"].reason["g"]
+    assert "no integral action" in c3 and "S_gamma = -(alpha* - S_alpha)/K_gamma" in c3
+    assert "K_gamma k_h = 12.11, 12 without the MLP term" in c3
     missing = claims_table({}, ("g",))
     assert all(r.verdict["g"] == "not evaluated" for r in missing)
+
+
+def test_c8_needs_the_contrast():
+    runs = _good_runs()
+    for s in (1, 3):
+        for c in ("I", "II"):
+            runs[(s, c, "constrained", "g")] = _departed_metrics(4.0)
+    r = {x.claim: x for x in claims_table(runs, ("g",))}["C8"]
+    assert r.verdict["g"] == "not reproduced"
+    assert "the constrained design departs as well" in r.reason["g"]
+    assert "contrast" in r.reason["g"] and "E1" in r.reason["g"]
+    # one pair with the contrast: partly reproduced
+    runs[(1, "II", "constrained", "g")] = _fake_metrics()
+    r = {x.claim: x for x in claims_table(runs, ("g",))}["C8"]
+    assert r.verdict["g"] == "partly reproduced (S2 vs S1, case II)"
+
+
+def test_departed_runs_are_explained_by_the_departure_only():
+    """No value or reason of the table uses a number computed after a departure."""
+    runs = _good_runs()
+    for s in (1, 3):
+        for c in ("I", "II"):
+            runs[(s, c, "constrained", "g")] = _departed_metrics(4.13)
+    rows = claims_table(runs, ("g",), _OFFSETS, _FEAS)
+    for r in rows:
+        text = r.ours["g"] + " " + r.reason["g"]
+        assert "5432" not in text and "5.43e+03" not in text, (r.claim, text)
+        if r.claim in ("C1", "C2", "C3", "C5", "C6", "C7", "C9", "C10", "C11", "C12"):
+            assert "departed at t = 4.13 s (alpha = 0.1751 left Table 1" in r.reason["g"], r.claim
+    by = {r.claim: r for r in rows}
+    assert by["C1"].ours["g"] == "departed at 4.13 s (before: 0.25 ft/s)"
+    # the feasibility along the reference is stated as such (not from the run)
+    assert "independent of the run" in by["C1"].reason["g"]
+    assert "recovered at t = 295.4 s" in by["C6"].reason["g"]
+
+
+def test_claims_file_is_data(tmp_path):
+    from fahv_analysis.claims import claims_file, load_claims
+
+    claims = load_claims()
+    assert list(claims) == [f"C{i}" for i in range(1, 13)]
+    assert claims["C1"].number("limit") == 11.0 and claims["C6"].number("time_II") == 63.0
+    text = claims_file().read_text()
+    bad = tmp_path / "c.toml"
+    bad.write_text(text.replace("limit = 11.0", "limit = 'eleven'"))
+    with pytest.raises(ValueError, match=r"claim\.C1\.limit: expected a number"):
+        load_claims(bad)
+    bad.write_text(text.replace("relative_tolerance = 0.25", "tolerance = 0.25"))
+    with pytest.raises(ValueError, match=r"claim\.C6\.tolerance: unknown key"):
+        load_claims(bad)
 
 
 def test_runs_by_key_skips_demonstration_runs(tmp_path):

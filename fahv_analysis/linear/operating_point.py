@@ -11,11 +11,24 @@ is outside its dead band (``|z| >= psi``), xi' = -(k_xi + k^2/2 ... ) xi drives 
 and at the equilibria of this loop the errors are outside their dead bands (the
 operating point reports it). The auxiliary sigma states are 0.
 
-Because the FPA step has no integral action, the equilibrium has steady offsets: with
-trim angle of attack alpha*, S_gamma = -alpha*/K_gamma with
-K_gamma = k_gamma + 1/(2 a_gamma^2) + a_gamma^2/2 + (a_gamma^2/2) phi_hat |xi_gamma|^2, and
-z_h = V S_gamma / k_h (SPEC 6, expected findings); z_V is small but nonzero (the
-leakage b_V of the weight update).
+Because neither the FPA step (47) nor the alpha step (57) has integral action, the
+equilibrium has steady offsets (SPEC 6, expected findings). At the equilibrium the command
+filters sit at their commands (alpha_d = alpha_d_bar) and gamma_d' = 0, so (47) reads
+alpha_d = -K_gamma S_gamma with
+
+    K_gamma = k_gamma + 1/(2 a_gamma^2) + a_gamma^2/2 + (a_gamma^2/2) phi_hat |xi_gamma|^2,
+
+and alpha_d = alpha* - S_alpha, where alpha* is the trim angle of attack and S_alpha != 0
+the steady error of the alpha step. Hence, exactly,
+
+    S_gamma = -(alpha* - S_alpha) / K_gamma,      z_h = V S_gamma / k_h
+
+(the second from the guidance law (37) with gamma = 0). With Table-4 gains at the Table-2
+trim K_gamma = 6.0537 (k_gamma + 1/(2 a_gamma^2) + a_gamma^2/2 = 6 without the MLP term),
+K_gamma k_h = 12.107 and z_h = -37.84 ft; the rough form alpha* V/(K_gamma k_h) ignores
+S_alpha. :attr:`OperatingPoint.fpa_step` holds K_gamma, phi_hat and |xi_gamma|^2 of the
+equilibrium, from which the relation is checked (tests/test_closed_loop.py). z_V is small
+but nonzero (the leakage b_V of the weight update).
 """
 
 from __future__ import annotations
@@ -77,6 +90,10 @@ class OperatingPoint:
         Whether ``|z_V| >= psi_V`` and ``|S_Q| >= psi_Q`` (then xi = 0 is the long-run value).
     frozen_rates : dict
         Rates of the held states at the point (0 when xi = 0 or inside the dead band).
+    fpa_step : dict
+        The FPA step's terms at the equilibrium (module docstring): ``varphi_hat`` (MLP
+        estimate), ``xi_gamma_sq`` (|xi_gamma|^2), ``K_gamma`` and ``K_gamma_plain``
+        (without the MLP term) [1/s], ``alpha_d`` [rad].
     """
 
     ok: bool
@@ -89,6 +106,26 @@ class OperatingPoint:
     frozen: dict[str, float] = field(default_factory=dict)
     outside_dead_band: dict[str, bool] = field(default_factory=dict)
     frozen_rates: dict[str, float] = field(default_factory=dict)
+    fpa_step: dict[str, float] = field(default_factory=dict)
+
+
+def fpa_step_gain(
+    k_gamma: float, a_gamma: float, varphi_hat: float = 0.0, xi_gamma_sq: float = 0.0
+) -> float:
+    """The FPA step's total gain on S_gamma in (47) [1/s]:
+    ``k_gamma + 1/(2 a_gamma^2) + a_gamma^2/2 + (a_gamma^2/2) varphi_hat xi_gamma_sq``.
+
+    Parameters
+    ----------
+    k_gamma, a_gamma : float
+        Gains of the FPA step (Table 4: 5 and 1).
+    varphi_hat : float
+        MLP estimate phi_hat (70) (0: the gain without the MLP term).
+    xi_gamma_sq : float
+        |xi_gamma|^2 of the FPA network at (gamma, alpha).
+    """
+    a2 = a_gamma * a_gamma
+    return k_gamma + 0.5 / a2 + 0.5 * a2 + 0.5 * a2 * varphi_hat * xi_gamma_sq
 
 
 def _unknown_indices(cc: CompiledLoop) -> np.ndarray:
@@ -120,6 +157,8 @@ def closed_loop_operating_point(
         Values of the held robust-term states (default 0, their long-run value).
     tol : float
         Tolerance of the scaled residual.
+    compiled : CompiledLoop, optional
+        ``compile_closed_loop(cl)``, reused across calls.
 
     Returns
     -------
@@ -180,7 +219,7 @@ def closed_loop_operating_point(
     z0 = np.zeros(2 + len(unknown))
     # guess: the altitude offset that makes alpha_d = alpha* without integral action
     ga = cl.config.gains.altitude
-    k_gamma = ga.k_gamma + 0.5 / ga.a_gamma**2 + 0.5 * ga.a_gamma**2
+    k_gamma = fpa_step_gain(ga.k_gamma, ga.a_gamma)
     z0[0], z0[1] = V, h + V * trim.alpha / (k_gamma * ga.k_h)
     # filters start at their commands given the guess (one evaluation per stage)
     for slot in (S_GAMMA_F, S_ALPHA_D, S_Q_D):
@@ -201,6 +240,14 @@ def closed_loop_operating_point(
         "S_gamma": float(cc.signal(sig, "S_gamma")),
         "S_alpha": float(cc.signal(sig, "S_alpha")),
         "S_Q": s_q,
+    }
+    vh, x2 = float(cc.signal(sig, "varphi_hat")), float(cc.signal(sig, "xi_gamma_sq"))
+    fpa = {
+        "varphi_hat": vh,
+        "xi_gamma_sq": x2,
+        "K_gamma": fpa_step_gain(ga.k_gamma, ga.a_gamma, vh, x2),
+        "K_gamma_plain": fpa_step_gain(ga.k_gamma, ga.a_gamma),
+        "alpha_d": float(cc.signal(sig, "alpha_d")),
     }
     outside = {"xi_phi": abs(z_v) >= g.velocity.psi_V, "xi_delta_e": abs(s_q) >= g.altitude.psi_Q}
     rates = {"xi_phi": float(xdot[ix[S_XI_PHI]]), "xi_delta_e": float(xdot[ix[S_XI_DE]])}
@@ -224,6 +271,7 @@ def closed_loop_operating_point(
         {"xi_phi": xi_phi, "xi_delta_e": xi_delta_e},
         outside,
         rates,
+        fpa,
     )
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import platform
 import shutil
 import subprocess
@@ -199,8 +200,9 @@ def stage_scenarios(
 ):
     def fn(d: Path) -> dict[str, Any]:
         from ..runs import (
+            claims_inputs,
             default_specs,
-            equilibrium_offsets,
+            feasibility_json,
             half_step_specs,
             run_batch,
             step_convergence,
@@ -219,12 +221,15 @@ def stage_scenarios(
         conv = step_convergence(specs, d / "runs")
         write_json(conv, d / "convergence.json")
         figs = write_figures(main, d / "runs", params, figure_root=d, formats=FIGURE_FORMATS)
-        offsets = {g: equilibrium_offsets(g, params) for g in gain_sets}
-        write_json(offsets, d / "equilibrium_offsets.json")
-        write_claims(main, d, gain_sets, offsets)
+        inputs = claims_inputs(main, gain_sets, params, extra=((1, "nominal"), (3, "nominal")))
+        write_json(inputs["offsets"], d / "equilibrium_offsets.json")
+        feasibility = inputs["feasibility"]
+        write_json(feasibility_json(feasibility), d / "feasibility.json")
+        write_claims(main, d, gain_sets, **inputs)
         rows = []
         for label, doc in sorted(main.items()):
             m = doc["metrics"]
+            fz = feasibility.get((doc["spec"]["scenario"], doc["spec"]["case"])) or {}
             rows.append(
                 {
                     "run": label,
@@ -249,11 +254,12 @@ def stage_scenarios(
                     "max_abs_eta1": max(
                         abs(m["flexible"]["eta1"]["min"]), abs(m["flexible"]["eta1"]["max"])
                     ),
-                    "ref_peak_accel": m["feasibility"]["reference_peak_acceleration_ftps2"],
-                    "accel_at_phi_max_at_peak": m["feasibility"][
-                        "available_acceleration_at_peak_ftps2"
-                    ],
-                    "max_accel_deficit": m["feasibility"]["max_deficit_ftps2"],
+                    "reference_flyable": fz.get("flyable", ""),
+                    "reference_first_infeasible_s": fz.get("first_infeasible_time_s", ""),
+                    "reference_max_deficit_ftps2": (fz.get("peak_deficit") or {}).get(
+                        "deficit_ftps2", ""
+                    ),
+                    "best_controller_velocity_error_ftps": fz.get("max_velocity_error_ftps", ""),
                     "wall_time_s": m["wall_time_s"],
                     "step_difference_z_V": conv.get(label, {}).get("max_abs_difference_z_V", ""),
                     "step_difference_z_h": conv.get(label, {}).get("max_abs_difference_z_h", ""),
@@ -981,6 +987,7 @@ def stage_margins(
     def fn(d: Path) -> dict[str, Any]:
         from ..closed_loop import DESIGNS, build_closed_loop
         from ..figures.margins import save_margin_maps
+        from ..linear.actuator import input_loop_robustness
         from ..linear.envelope_margins import envelope_margins
         from ..linear.point_margins import _row, point_margins
         from ..trim import trim_level_flight
@@ -1013,6 +1020,10 @@ def stage_margins(
             )
             save_margin_maps(run, d / g, FIGURE_FORMATS)
             summary["gains"][g] = run.summary()
+            cl = build_closed_loop("constrained", params, gains, reference="external")
+            summary["gains"][g]["phi_loop"] = [
+                r.as_dict() for r in input_loop_robustness(cl, trim, "phi", (0.0, 1.0))
+            ]
         write_csv(nominal_rows, d / "nominal_margins.csv")
         return summary
 
@@ -1325,6 +1336,58 @@ def section_verification(stage: StageResult, assets: _Assets, gain_sets: list[st
     return s
 
 
+def _feasibility_phrase(f: dict[str, Any]) -> str:
+    """One clause per reference x plant for the summary (computed numbers only)."""
+    if f["flyable"] is None:
+        return f"undetermined ({f['verdict']})"
+    if f["flyable"]:
+        return "flyable by some controller within tolerance"
+    if not f["pitch_balance_everywhere"]:
+        return f["verdict"]
+    pk = f["peak_deficit"]
+    return (
+        f"not flyable from t = {f['first_infeasible_time_s']:.1f} s (deficit up to "
+        f"{pk['deficit_ftps2']:.1f} ft/s^2 at t = {pk['time_s']:.0f} s; the best controller's "
+        f"velocity error reaches {f['max_velocity_error_ftps']:.0f} ft/s)"
+    )
+
+
+def _phi_loop_headline(rows: list[dict[str, Any]] | None, g: str) -> str:
+    """The velocity (phi) loop's delay margin at the Table-2 trim and what it means for a
+    fuel-flow actuator (computed numbers only)."""
+    if not rows:
+        return f"Velocity-loop delay margin (gains {g}): not computed (stale stage cache)."
+    # stage summaries store non-finite numbers as strings ("inf", "nan")
+    num = ("delay_margin_s", "delay_margin_freq_radps", "phase_margin_deg", "actuator_lag_s")
+    rows = [{**r, **{k: float(r[k]) for k in num}} for r in rows]
+    by = {float(r["xi_phi"]): r for r in rows}
+    r0 = by.get(0.0)
+    if r0 is None or r0["status"] != "ok" or not math.isfinite(r0["delay_margin_s"]):
+        return f"Velocity-loop delay margin (gains {g}): not computed ({(r0 or {}).get('reason')})."
+    others = [
+        f"{r['delay_margin_s'] * 1e3:.3g} ms with xi_phi = {xi:g}"
+        for xi, r in sorted(by.items())
+        if xi != 0.0 and r["status"] == "ok"
+    ]
+    lag = r0["actuator_lag_s"]
+    lag_text = (
+        f"a first-order actuator lag alone destabilises it from a time constant of "
+        f"{lag * 1e3:.3g} ms"
+        if math.isfinite(lag)
+        else "a first-order actuator lag alone does not destabilise it (no time constant up "
+        "to 10 s does: the phase margin is "
+        f"{r0['phase_margin_deg']:.1f} deg)"
+    )
+    return (
+        f"Velocity (phi) loop at the Table-2 trim, gains {g}: delay margin "
+        f"{r0['delay_margin_s'] * 1e3:.3g} ms with xi_phi at its long-run value 0 (gain "
+        f"crossover {r0['delay_margin_freq_radps']:.4g} rad/s)"
+        + (f", {', '.join(others)}" if others else "")
+        + f": any transport delay above {r0['delay_margin_s'] * 1e3:.3g} ms in the fuel-flow "
+        f"path (valve, injection, combustion) destabilises the velocity loop; {lag_text}."
+    )
+
+
 def section_summary(
     s_scen: StageResult,
     s_err: StageResult,
@@ -1348,17 +1411,17 @@ def section_summary(
             f"reproduced {', '.join(part) or 'none'}; not reproduced "
             f"{', '.join(notrep) or 'none'} (of {len(claims)})."
         )
-    rows = {r["run"]: r for r in _read_csv(s_scen.directory / "scenario_metrics.csv")}
-    for label, r in rows.items():
-        if label.startswith("s1_caseII_constrained_") and r["ref_peak_accel"]:
-            s.bullets.append(
-                f"Physics ({label}): the scenario-1 reference asks up to "
-                f"{float(r['ref_peak_accel']):.1f} ft/s^2 while phi = phi_max gives "
-                f"{float(r['accel_at_phi_max_at_peak']):.1f} ft/s^2 there: the velocity error "
-                "during the phi saturation is set by the vehicle, not by the controller "
-                "(claims C1, C2, C6)."
-            )
-            break
+    feas_path = s_scen.directory / "feasibility.json"
+    if feas_path.is_file():
+        parts = []
+        for key, f in json.loads(feas_path.read_text()).items():
+            parts.append(f"{key}: {_feasibility_phrase(f)}")
+        s.bullets.append(
+            "Feasibility along the references (SPEC 7.7; the perturbed vehicle with any "
+            "controller, not a run): " + "; ".join(parts) + " (claims C1, C2, C6)."
+        )
+    else:
+        s.bullets.append("Feasibility along the references: not computed (stale stage cache).")
     off = json.loads((s_scen.directory / "equilibrium_offsets.json").read_text())
     for g, o in off.items():
         s.bullets.append(
@@ -1384,6 +1447,8 @@ def section_summary(
             f"{rk4[0]['max_abs_sigma_delta_e']:.3g} from sigma(0) = 0.01, while both engines "
             "(band crossing located as an event) decay monotonically into the band."
         )
+    for g in gain_sets:
+        s.bullets.append(_phi_loop_headline(s_marg.summary["gains"][g].get("phi_loop"), g))
     for g in gain_sets:
         sm = s_marg.summary["gains"][g]
         wc = sm["worst_case"]
