@@ -149,8 +149,9 @@ def _departed(m: dict) -> bool:
 def _departure_time(m: dict) -> float | None:
     if not _departed(m):
         return None
-    if m.get("departure_time_s") is not None:
-        return float(m["departure_time_s"])
+    pre = m.get("before_departure")
+    if pre and pre.get("until_s") is not None:
+        return float(pre["until_s"])
     box = m["divergence"]["left_admissible_box"]
     return float(box["time_s"]) if box else None
 
@@ -250,8 +251,8 @@ def _equilibrium_text(off: Mapping[str, Any], what: str) -> str:
         "integral action either; K_gamma = k_gamma + 1/(2 a_gamma^2) + a_gamma^2/2 + "
         f"a_gamma^2/2 phi_hat |xi_gamma|^2 = {off['K_gamma']:.4f} from the gains with the "
         f"equilibrium's phi_hat = {off['varphi_hat']:.4g}, |xi_gamma|^2 = "
-        f"{off['xi_gamma_sq']:.4g}; K_gamma k_h = {off['K_gamma_k_h']:.4g}, "
-        f"{off['K_gamma_plain_k_h']:.4g} without the MLP term)"
+        f"{off['xi_gamma_sq']:.4g}; K_gamma k_h = {off['K_gamma_k_h']:.5g}, "
+        f"{off['K_gamma_plain_k_h']:.5g} without the MLP term)"
     )
     head = "no integral action in the FPA step: at the Table-2 trim the closed-loop equilibrium"
     if what == "z_h":
@@ -282,7 +283,10 @@ def _s1_value_claim(
         r.ours[g] = _fmt(v, unit)
         ok = v < limit
         r.verdict[g] = "reproduced" if ok else "not reproduced"
-        parts = [] if ok else [f"case {case}: max |z_V| = {v:.3g} ft/s"]
+        parts = [] if ok else [f"case {case}: max |z_V| = {v:.4g} ft/s"]
+        if not ok and feas and feas.get("flyable") is not None:
+            best = feas["max_velocity_error_ftps"]
+            parts[0] += f" against the best controller's {best:.4g} ft/s along the reference"
     if r.verdict[g] != "reproduced":
         text = _velocity_feasibility_text(feas, case, limit)
         if text:
@@ -445,7 +449,11 @@ def _c8(r, g, s1, s2, s3, s4) -> None:
             "constrained design behaves like the unconstrained one"
         )
         if same_t:
-            e1 += f" (departure times differ by at most {max(same_t):.3g} s)"
+            e1 += (
+                " (identical departure times)"
+                if max(same_t) == 0.0
+                else f" (departure times differ by at most {max(same_t):.3g} s)"
+            )
         reasons.append(e1)
     r.reason[g] = "; ".join(reasons)
 
@@ -536,10 +544,11 @@ def _c12(r, g, s1, s3) -> None:
         ours += "; departed: " + ", ".join(departed)
     r.ours[g] = ours
     r.verdict[g] = _verdict(per)
-    r.reason[g] = "; ".join(
-        f"{k} {_departure_text(m)} (the flexible states follow the rigid body)"
-        for k, m in runs.items()
-        if _departed(m)
+    r.reason[g] = (
+        "; ".join(f"{k} {_departure_text(m)}" for k, m in runs.items() if _departed(m))
+        + " (the flexible states follow the rigid body)"
+        if departed
+        else ""
     )
 
 

@@ -246,8 +246,7 @@ def scenario_metrics(res: SimulationResult, cl: ClosedLoop, scenario) -> dict[st
         "engine": res.engine,
         "engine_stats": res.stats,
     }
-    t_dep = departure_time(res, cl)
-    m["departure_time_s"] = t_dep
+    t_dep = departure_time(res, cl)  # "until_s" of before_departure
     m["before_departure"] = None if t_dep is None else before_departure(res, cl, t_dep)
     h_cmd = scenario.h_cmd
     h0 = float(res.plant("h")[0])

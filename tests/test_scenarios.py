@@ -229,7 +229,6 @@ def _departed_metrics(t_dep, after=5432.1):
         "value": 0.1751,
         "range": [-0.0873, 0.1746],
     }
-    m["departure_time_s"] = t_dep
     m["before_departure"] = {
         "until_s": t_dep,
         "max_abs_z_V": 0.25,
