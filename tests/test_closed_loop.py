@@ -77,6 +77,9 @@ def test_operating_point_offsets_match_spec_expectation(closed_loops, nominal_tr
     assert fpa["alpha_d"] == pytest.approx(nominal_trim.alpha - off["S_alpha"], abs=1e-9)
     assert off["z_h"] == pytest.approx(nominal_trim.V * off["S_gamma"] / ga.k_h, rel=1e-9)
     assert off["z_h"] == pytest.approx(-37.84, abs=0.005)  # SPEC 6, Table-4 gains
+    # the numbers quoted in the operating_point docstring
+    assert fpa["K_gamma"] == pytest.approx(6.0537, abs=5e-5)
+    assert fpa["K_gamma"] * ga.k_h == pytest.approx(12.107, abs=5e-4)
     # the rough form alpha* V / (K_gamma k_h) ignores S_alpha and is off by ~2 ft
     rough = nominal_trim.alpha * nominal_trim.V / (fpa["K_gamma_plain"] * ga.k_h)
     assert abs(rough + off["z_h"]) > 1.0

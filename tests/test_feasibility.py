@@ -107,7 +107,9 @@ def test_scenario_result_summary_is_consistent(params):
     k = np.flatnonzero(res.status != "feasible")[0]
     assert s["first_infeasible_time_s"] == pytest.approx(res.t[k])
     # intervals partition the samples
-    n = sum(round((b - a) / 0.1) + 1 for a, b in s["feasible_intervals"] + s["infeasible_intervals"])
+    n = sum(
+        round((b - a) / 0.1) + 1 for a, b in s["feasible_intervals"] + s["infeasible_intervals"]
+    )
     assert n == len(res.t)
     # where feasible the solution meets every demand, elsewhere the deficit is V_d' - a_max
     fe = res.feasible
@@ -168,3 +170,23 @@ def test_feasibility_is_monotone_in_the_uncertainty_size(params, s1_reference, i
         assert large.a_max[0] <= small.a_max[0] + 1e-9, (index, sizes)
     if large.feasible[0]:
         assert small.feasible[0], (index, sizes)
+
+
+def test_slsqp_from_the_trim_finds_the_same_maximum(params, nominal_trim):
+    """The optimizer that checks the ends, started away from them (at the trim, phi =
+    0.33), reaches the same largest V' (an independent path to the same optimum)."""
+    from fahv_analysis.feasibility import _Equations, _slsqp_extreme
+    from fahv_analysis.model import pack_parameters
+
+    nom = params.nominal
+    demand = point_demand(nom.V, nom.h)
+    eq = _Equations(demand, pack_parameters(params))
+    z0 = np.array([nominal_trim.alpha, nominal_trim.phi, nominal_trim.delta_e, *nominal_trim.eta])
+    z, v, resid, success, msg = _slsqp_extreme(eq, z0, AdmissibleBox.of(params), 1.0)
+    assert success, msg
+    assert resid < 1e-8
+    a_max, _, _ = _max_acceleration_at_phi_max(params, nom.V, nom.h)
+    assert v == pytest.approx(a_max, abs=1e-6)
+    assert z[1] == pytest.approx(params.input_limits.phi.upper, abs=1e-9)
+    res = reference_feasibility(demand, params)
+    assert res.a_max[0] == pytest.approx(v, abs=1e-6)

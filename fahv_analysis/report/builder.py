@@ -1371,8 +1371,8 @@ def _phi_loop_headline(rows: list[dict[str, Any]] | None, g: str) -> str:
     ]
     lag = r0["actuator_lag_s"]
     lag_text = (
-        f"a first-order actuator lag alone destabilises it from a time constant of "
-        f"{lag * 1e3:.3g} ms"
+        "a first-order actuator lag alone destabilises it from a time constant of "
+        + (f"{lag * 1e3:.3g} ms" if lag < 1.0 else f"{lag:.3g} s")
         if math.isfinite(lag)
         else "a first-order actuator lag alone does not destabilise it (no time constant up "
         "to 10 s does: the phase margin is "
@@ -1413,9 +1413,12 @@ def section_summary(
         )
     feas_path = s_scen.directory / "feasibility.json"
     if feas_path.is_file():
-        parts = []
+        parts, seen = [], set()
         for key, f in json.loads(feas_path.read_text()).items():
-            parts.append(f"{key}: {_feasibility_phrase(f)}")
+            label = f.get("label") or key  # scenarios 1/2 and 3/4 share their reference
+            if label not in seen:
+                seen.add(label)
+                parts.append(f"{label}: {_feasibility_phrase(f)}")
         s.bullets.append(
             "Feasibility along the references (SPEC 7.7; the perturbed vehicle with any "
             "controller, not a run): " + "; ".join(parts) + " (claims C1, C2, C6)."

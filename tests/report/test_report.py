@@ -136,3 +136,20 @@ def test_second_run_reuses_the_cache(quick_report):
     assert (second / "index.html").read_text().count("<svg") == (
         (root / "run1" / "index.html").read_text().count("<svg")
     )
+
+
+def test_phi_loop_headline_states_what_the_delay_margin_means():
+    from fahv_analysis.report.builder import _phi_loop_headline
+
+    rows = [
+        {"xi_phi": 0.0, "status": "ok", "reason": "", "delay_margin_s": 2.5e-4,
+         "delay_margin_freq_radps": 6269.0, "phase_margin_deg": 90.3, "actuator_lag_s": "inf"},
+        {"xi_phi": 1.0, "status": "ok", "reason": "", "delay_margin_s": 2.9e-3,
+         "delay_margin_freq_radps": 558.0, "phase_margin_deg": 92.6, "actuator_lag_s": 1.85},
+    ]  # fmt: skip
+    text = _phi_loop_headline(rows, "paper")
+    assert "delay margin 0.25 ms with xi_phi at its long-run value 0" in text
+    assert "2.9 ms with xi_phi = 1" in text
+    assert "any transport delay above 0.25 ms in the fuel-flow path" in text
+    assert "does not destabilise it" in text
+    assert "not computed" in _phi_loop_headline(None, "paper")
