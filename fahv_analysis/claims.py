@@ -284,13 +284,20 @@ def _s1_value_claim(
         ok = v < limit
         r.verdict[g] = "reproduced" if ok else "not reproduced"
         parts = [] if ok else [f"case {case}: max |z_V| = {v:.4g} ft/s"]
-        if not ok and feas and feas.get("flyable") is not None:
-            best = feas["max_velocity_error_ftps"]
-            parts[0] += f" against the best controller's {best:.4g} ft/s along the reference"
     if r.verdict[g] != "reproduced":
         text = _velocity_feasibility_text(feas, case, limit)
         if text:
             parts.append(text)
+        if not _departed(m) and feas and feas.get("flyable") is not None:
+            best = feas["max_velocity_error_ftps"]
+            parts.append(
+                f"the run's {m['max_abs_z_V']:.4g} ft/s is {m['max_abs_z_V'] - best:.4g} ft/s "
+                "above the best controller's"
+                if m["max_abs_z_V"] >= best
+                else f"the run's {m['max_abs_z_V']:.4g} ft/s is below the first-order estimate "
+                f"of the best controller's {best:.4g} ft/s (a_max is evaluated along the "
+                "reference, not along the lagging trajectory)"
+            )
     r.reason[g] = "; ".join(parts)
 
 

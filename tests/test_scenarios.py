@@ -278,7 +278,7 @@ def test_claims_table_verdicts_follow_the_metrics():
         assert rows[claim].verdict["g"] == "partly reproduced (case II)"
     c3 = rows["C3"].reason["g"]
     assert "no integral action" in c3 and "S_gamma = -(alpha* - S_alpha)/K_gamma" in c3
-    assert "K_gamma k_h = 12.11, 12 without the MLP term" in c3
+    assert "K_gamma k_h = 12.107, 12 without the MLP term" in c3
     missing = claims_table({}, ("g",))
     assert all(r.verdict["g"] == "not evaluated" for r in missing)
 
