@@ -479,23 +479,85 @@ def mu_upper_bound(M: np.ndarray) -> np.ndarray:
     return out.reshape(M.shape[:-2])
 
 
+def _osborne_log_scaling(m: np.ndarray, sweeps: int = 30) -> np.ndarray:
+    """Log-scalings ``x`` (last one 0) that balance the off-diagonal row and column sums of
+    ``|m|`` (Osborne's iteration): a starting point of the D-scaling minimisation."""
+    a = np.abs(m).astype(float)
+    n = a.shape[0]
+    x = np.zeros(n)
+    for _ in range(sweeps):
+        for i in range(n):
+            r = float(np.sum(a[i]) - a[i, i])
+            c = float(np.sum(a[:, i]) - a[i, i])
+            if r > 0.0 and c > 0.0:
+                f = math.sqrt(c / r)
+                x[i] += math.log(f)
+                a[i] *= f
+                a[:, i] /= f
+    return np.clip(x[:-1] - x[-1], -40.0, 40.0)
+
+
 def _mu_upper_numeric(m: np.ndarray) -> float:
+    """``inf_d sigma_max(D m D^-1)`` over ``D = diag(e^x, 1)`` for ``n > 2``.
+
+    Every ``D`` gives an upper bound of ``mu``, so the result is the smallest value found
+    (never below the infimum). ``sigma_max`` is minimised by L-BFGS-B with its gradient
+    ``d sigma / d x_i = sigma (|u_i|^2 - |v_i|^2)`` (``u``, ``v`` the top singular vectors
+    of the scaled matrix) from Osborne's balancing of ``|m|``; where it stops with the top
+    singular value (nearly) repeated, the minimum may be a kink and Nelder-Mead polishes
+    it (elsewhere ``log sigma_max`` is smooth and convex in ``x``, Sezginer and Overton
+    1990, so a stationary point is the minimum). Log-scalings are
+    bounded to +-40 (d up to 2e17): an infimum approached as some d -> 0 or inf (a zero
+    off-diagonal block) is then matched to e^-40 of the scale.
+    """
     n = m.shape[0]
 
-    def smax(x):
+    def scaled(x: np.ndarray) -> np.ndarray:
         dd = np.exp(np.concatenate([x, [0.0]]))
-        return np.linalg.norm(dd[:, None] * m / dd[None, :], 2)
+        return dd[:, None] * m / dd[None, :]
 
-    # log-scalings bounded to +-40 (d up to 2e17): an infimum approached as some d -> 0
-    # or inf (a zero off-diagonal block) is then matched to e^-40 of the scale
+    def smax(x: np.ndarray) -> float:
+        return float(np.linalg.norm(scaled(x), 2))
+
+    def smax_and_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
+        U, S, Vh = np.linalg.svd(scaled(x))
+        g = S[0] * (np.abs(U[:, 0]) ** 2 - np.abs(Vh[0]) ** 2)
+        return float(S[0]), g[:-1]
+
+    bounds = [(-40.0, 40.0)] * (n - 1)
+    x0 = _osborne_log_scaling(m)
+    best_x, best = np.zeros(n - 1), smax(np.zeros(n - 1))
+    if smax(x0) < best:
+        best_x, best = x0, smax(x0)
     res = scipy.optimize.minimize(
-        smax,
-        np.zeros(n - 1),
-        method="Nelder-Mead",
-        bounds=[(-40.0, 40.0)] * (n - 1),
-        options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 4000 * n},
+        smax_and_gradient,
+        best_x,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=bounds,
+        options={"ftol": 1e-15, "gtol": 1e-13, "maxiter": 200 * n},
     )
-    return float(min(res.fun, smax(np.zeros(n - 1))))
+    if res.fun < best:
+        best_x, best = np.asarray(res.x), float(res.fun)
+    sv = np.linalg.svd(scaled(best_x), compute_uv=False)
+    if sv[0] - sv[1] > 1e-6 * sv[0]:
+        # a smooth stationary point of a convex function of x (Sezginer and Overton):
+        # the minimum
+        return best
+    simplex = best_x[None, :] + np.vstack([np.zeros(n - 1), 1e-2 * np.eye(n - 1)])
+    polish = scipy.optimize.minimize(
+        smax,
+        best_x,
+        method="Nelder-Mead",
+        bounds=bounds,
+        options={
+            "xatol": 1e-10,
+            "fatol": 1e-15 * max(best, 1e-300),
+            "maxiter": 400 * n,
+            "initial_simplex": np.clip(simplex, -40.0, 40.0),
+        },
+    )
+    return float(min(best, polish.fun))
 
 
 @dataclass(frozen=True)
