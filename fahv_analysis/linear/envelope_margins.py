@@ -57,7 +57,7 @@ from .loops import LOOPS
 from .point_margins import COLUMNS, MarginOptions, PointMargins, point_margins
 
 #: bump when the record layout or the analysis changes (invalidates part files)
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 TABLE_STEM = "margins"
 
 

@@ -38,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from .axis_poles import AxisPoles, axis_poles
+
 #: default density of the logarithmic base grid [points per decade]
 POINTS_PER_DECADE = 40
 #: points placed around each lightly damped feature
@@ -120,10 +122,17 @@ class StateSpaceData:
 #: largest eigenvector condition number for which :func:`frequency_response` evaluates
 #: in the modal basis (relative error about ``cond * 1e-16``)
 MODAL_CONDITION_LIMIT = 1e6
+#: default largest estimated relative error of a modal evaluation; frequencies above it
+#: are evaluated by LU solves (:func:`frequency_response`)
+MODAL_ERROR_LIMIT = 1e-8
 
 
 def frequency_response(
-    sys: StateSpaceData, omega: np.ndarray | float, *, method: str = "auto"
+    sys: StateSpaceData,
+    omega: np.ndarray | float,
+    *,
+    method: str = "auto",
+    modal_error_limit: float = MODAL_ERROR_LIMIT,
 ) -> np.ndarray:
     """``C (j omega I - A)^-1 B + D`` for every ``omega`` [rad/s].
 
@@ -138,8 +147,15 @@ def frequency_response(
         frequency). ``"modal"``: ``A = V diag(lambda) V^-1`` once, then
         ``sum_k (C v_k)(w_k^T B) / (j omega - lambda_k)`` (``O(n m p)`` per frequency);
         ``"auto"`` uses it when the eigenvector matrix is well conditioned
-        (:data:`MODAL_CONDITION_LIMIT`). Margins use these values only to bracket
-        crossovers and peaks; every root and peak is refined with exact solves.
+        (:data:`MODAL_CONDITION_LIMIT`) and, frequency by frequency, when the modal sum
+        does not cancel: its error is about ``u cond(V) sum_k |terms_k|``, and where that
+        exceeds ``modal_error_limit`` times ``max |H|`` (near a cluster of poles, e.g.
+        repeated integrators split by rounding, the terms are ``1/r^2`` times larger than
+        their sum) the frequency is evaluated by solves. Margins use these values to
+        bracket crossovers and peaks; every root and peak is refined with exact solves.
+    modal_error_limit : float
+        Largest estimated relative error accepted from the modal evaluation (``"auto"``);
+        default :data:`MODAL_ERROR_LIMIT`.
 
     Returns
     -------
@@ -163,7 +179,24 @@ def frequency_response(
             Cm = C @ V
             with np.errstate(divide="ignore", invalid="ignore"):
                 r = 1.0 / ((1j * w)[:, None] - lam[None, :])
-            return np.einsum("pk,wk,km->wpm", Cm, r, Bm) + D[None]
+                H = np.einsum("pk,wk,km->wpm", Cm, r, Bm) + D[None]
+                if method == "modal":
+                    return H
+                terms = np.einsum("pk,wk,km->wpm", np.abs(Cm), np.abs(r), np.abs(Bm))
+                error = np.finfo(float).eps * cond * np.max(terms, axis=(1, 2))
+                size = np.max(np.abs(H), axis=(1, 2))
+                bad = ~(error <= modal_error_limit * size)
+            if np.any(bad):
+                H[bad] = _solve_response(A, B, C, D, w[bad])
+            return H
+    return _solve_response(A, B, C, D, w)
+
+
+def _solve_response(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, w: np.ndarray
+) -> np.ndarray:
+    """``C (j w I - A)^-1 B + D`` by batched LU solves (``inf`` at a pole)."""
+    n = A.shape[0]
     M = (1j * w)[:, None, None] * np.eye(n)[None] - A[None]
     rhs = np.broadcast_to(B.astype(complex), (len(w), *B.shape))
     try:
@@ -252,6 +285,43 @@ def real_axis_candidates(loop: StateSpaceData) -> np.ndarray:
     return _imaginary_axis_frequencies(invariant_zeros(StateSpaceData(A_f, B_f, C_f, D_f)))
 
 
+#: the integrator band ends this factor below the slowest other pole or zero
+INTEGRATOR_BAND_FACTOR = 1e-2
+
+
+def integrator_band(sys: StateSpaceData, poles: AxisPoles | None = None) -> float:
+    """Upper end [rad/s] of the band where a loop with poles at the origin is the response
+    of those poles alone: :data:`INTEGRATOR_BAND_FACTOR` times the smallest modulus of its
+    other poles and its (square-system) zeros; 0 without poles at the origin.
+
+    For ``w`` below it ``L(j w) = K0 (j w)^-k (1 + O(w / w_min))``: ``L`` has the phase of
+    ``K0 (j w)^-k`` to within ``~0.01 N`` rad (``N`` poles and zeros), so it does not cross
+    the real axis there (it approaches it for even ``k``: ``L -> -inf`` or ``+inf``) and
+    ``|L| -> inf`` (no gain crossover). The computed response is not reliable there: a
+    ``k``-fold pole at the origin is split by rounding into ``k`` eigenvalues of modulus
+    ``r`` (:mod:`~fahv_analysis.linear.axis_poles`) and the response has a relative error
+    of about ``(r / w)^k``, enough to flip the sign of ``Im L`` of a type-2 loop.
+
+    Parameters
+    ----------
+    sys : StateSpaceData
+        The loop.
+    poles : AxisPoles, optional
+        ``axis_poles(sys)`` if already computed.
+    """
+    ap = axis_poles(sys) if poles is None else poles
+    if ap.origin == 0:
+        return 0.0
+    others = np.abs(ap.poles[~ap.at_origin])
+    if sys.shape[0] == sys.shape[1]:
+        zeros = np.abs(invariant_zeros(sys.balanced()))
+        others = np.concatenate([others, zeros[zeros > ap.origin_radius]])
+    others = others[np.isfinite(others) & (others > 0.0)]
+    if others.size == 0:
+        return 0.0
+    return INTEGRATOR_BAND_FACTOR * float(np.min(others))
+
+
 def _require_siso(sys: StateSpaceData, what: str) -> None:
     if sys.shape != (1, 1):
         raise ValueError(f"{what} needs a SISO loop, got shape {sys.shape}")
@@ -305,13 +375,18 @@ class FrequencyGrid:
         return FrequencyGrid(np.unique(np.concatenate([self.omega, w])), self.features)
 
 
-def _features_of(values: np.ndarray, kind: str, loop: str) -> list[FrequencyFeature]:
-    """Features of poles or zeros; roots at the origin (relative to the largest root,
-    tolerance 1e-9: integrators) carry no frequency and are skipped."""
+def _features_of(
+    values: np.ndarray, kind: str, loop: str, at_origin: np.ndarray | None = None
+) -> list[FrequencyFeature]:
+    """Features of poles or zeros; roots at the origin carry no frequency and are skipped:
+    ``at_origin`` flags them (open-loop poles, :mod:`~fahv_analysis.linear.axis_poles`),
+    otherwise a modulus below 1e-9 times the largest root."""
     vals = np.asarray(values, dtype=complex)
     scale = max(1.0, float(np.max(np.abs(vals)))) if vals.size else 1.0
     out = []
-    for s in vals:
+    for i, s in enumerate(vals):
+        if at_origin is not None and at_origin[i]:
+            continue
         if s.imag < 0.0:  # conjugate pairs: keep one
             continue
         wn = float(abs(s))
@@ -355,16 +430,22 @@ def automatic_frequency_grid(
     features: list[FrequencyFeature] = []
     candidates: list[float] = []
     for name, sys in loops.items():
-        features += _features_of(sys.poles(), "open-loop pole", name)
+        ap = axis_poles(sys)
+        features += _features_of(ap.poles, "open-loop pole", name, ap.at_origin)
         if sys.shape == (1, 1):
             b = sys.balanced()
             features += _features_of(invariant_zeros(b), "zero", name)
+            # below the integrator band the response is that of the poles at the origin
+            # (split by rounding): candidates there are not crossings
+            w_low = integrator_band(b, ap)
             for w in unit_gain_candidates(b):
-                features.append(FrequencyFeature("gain crossover", float(w), np.nan, name))
-                candidates.append(float(w))
+                if w > w_low:
+                    features.append(FrequencyFeature("gain crossover", float(w), np.nan, name))
+                    candidates.append(float(w))
             for w in real_axis_candidates(b):
-                features.append(FrequencyFeature("phase crossover", float(w), np.nan, name))
-                candidates.append(float(w))
+                if w > w_low:
+                    features.append(FrequencyFeature("phase crossover", float(w), np.nan, name))
+                    candidates.append(float(w))
     if closed_loop_poles is not None:
         features += _features_of(np.asarray(closed_loop_poles), "closed-loop pole", "")
     # the range follows the poles and the crossovers; zeros far beyond the fastest pole

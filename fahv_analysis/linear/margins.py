@@ -52,7 +52,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize
 
-from .frequency_grid import FrequencyGrid, StateSpaceData
+from .axis_poles import axis_poles
+from .frequency_grid import (
+    FrequencyGrid,
+    StateSpaceData,
+    frequency_response,
+    integrator_band,
+    real_axis_candidates,
+    unit_gain_candidates,
+)
 
 # ---------------------------------------------------------------------------------------
 # closed loop of a loop transfer
@@ -191,13 +199,20 @@ class ClassicalMargins:
     critical_gains : tuple of float
         ``1/|L|`` at each phase crossover.
     open_loop_unstable_poles : int
-        Poles of ``L`` with Re >= 0 (Nyquist: the closed loop is stable iff ``1 + L``
-        winds ``P`` times counter-clockwise around 0).
+        Poles of ``L`` in the open right half plane, ``P`` (Nyquist: the closed loop is
+        stable iff ``1 + L`` winds ``P`` times counter-clockwise around 0); poles on the
+        imaginary axis are not counted (tolerance: :mod:`~fahv_analysis.linear.axis_poles`).
     winding_consistent : bool or None
         Nyquist bookkeeping: the phase change of ``1 + L(j w)`` over the grid equals
         ``pi (P - Z) + k pi/2`` (``Z`` unstable closed-loop poles, ``k`` poles of ``L`` at
         the origin). False flags a grid too coarse to resolve the loop; None: not checked
         (poles of ``L`` on the imaginary axis away from 0).
+    integrators : int
+        Poles of ``L`` at the origin, ``k`` (same tolerance).
+    notes : tuple of str
+        How crossings not refined by a bracketed root were located (taken at a grid
+        point, touches, grid edges), grid points not searched, the winding check; joined
+        into ``reason``.
     """
 
     ok: bool
@@ -216,6 +231,8 @@ class ClassicalMargins:
     critical_gains: tuple[float, ...] = ()
     open_loop_unstable_poles: int = 0
     winding_consistent: bool | None = None
+    integrators: int = 0
+    notes: tuple[str, ...] = ()
 
     @property
     def gain_increase_db(self) -> float:
@@ -252,25 +269,103 @@ def _scalar_response(loop: StateSpaceData):
     return L
 
 
-def _roots_between(fun, w: np.ndarray, values: np.ndarray) -> list[float]:
-    """Roots of a real function of frequency bracketed by sign changes of ``values``."""
-    roots = []
-    finite = np.isfinite(values)
-    for k in range(len(w) - 1):
-        a, b = values[k], values[k + 1]
-        if not (finite[k] and finite[k + 1]):
-            continue
-        if a == 0.0:
-            roots.append(float(w[k]))
-        elif a * b < 0.0:
+#: a sampled value of ``Im L / |L|`` or ``log |L|`` within this of 0 has no trusted sign
+#: (the relative accuracy of the frequency response, :func:`classical_margins`)
+CROSSING_TOLERANCE = 1e-10
+
+
+@dataclass(frozen=True)
+class _Crossing:
+    frequency: float
+    how: str  # "bracketed", "grid point", "touch", "edge", "flat"
+
+
+def _sign_classes(values: np.ndarray, tol: float) -> np.ndarray:
+    """+1, -1 beyond ``tol``; 0 at rounding level; 2 for a non-finite value."""
+    sign = np.where(values > tol, 1, np.where(values < -tol, -1, 0))
+    return np.where(np.isfinite(values), sign, 2)
+
+
+def _sign_changes(sign: np.ndarray) -> list[tuple[int, int]]:
+    """Consecutive samples of opposite trusted sign, with only samples at rounding level
+    between them (no non-finite sample)."""
+    pairs = []
+    last = -1
+    for i, c in enumerate(sign):
+        if c == 2:
+            last = -1
+        elif c != 0:
+            if last >= 0 and sign[last] != c:
+                pairs.append((last, i))
+            last = i
+    return pairs
+
+
+def _crossings(fun, w: np.ndarray, values: np.ndarray, tol: float) -> list[_Crossing]:
+    """Zeros of a real function of frequency from its samples ``values`` on ``w``
+    (:func:`classical_margins`, steps 2 to 4).
+
+    Samples are first made consistent with the exact function ``fun``: every sample at
+    rounding level or not finite and both ends of every sampled sign change are replaced
+    by exact values, repeatedly, until every sign change and every run at rounding level is
+    bounded by exact values (a sampled sign change that the exact values do not confirm
+    moves to the neighbouring interval where they do, so it is never dropped)."""
+    v = np.asarray(values, dtype=float).copy()
+    exact = np.zeros(v.size, dtype=bool)
+
+    def evaluate(i: int) -> None:
+        if not exact[i]:
             try:
-                r = scipy.optimize.brentq(fun, w[k], w[k + 1], xtol=1e-14, rtol=1e-13)
-            except ValueError:
-                continue
-            roots.append(float(r))
-    if len(values) and finite[-1] and values[-1] == 0.0:
-        roots.append(float(w[-1]))
-    return sorted(set(roots))
+                v[i] = fun(float(w[i]))
+            except np.linalg.LinAlgError:
+                v[i] = math.nan  # a pole on the axis at this frequency: a break
+            exact[i] = True
+
+    while True:
+        sign = _sign_classes(v, tol)
+        need = {int(i) for i in np.flatnonzero((sign != 1) & (sign != -1) & ~exact)}
+        for i, j in _sign_changes(sign):
+            need.update(k for k in (i, j) if not exact[k])
+        if not need:
+            break
+        for i in need:
+            evaluate(i)
+
+    out: list[_Crossing] = []
+
+    def smallest(i: int, j: int, how: str) -> _Crossing:
+        k = i + int(np.argmin(np.abs(v[i : j + 1])))
+        return _Crossing(float(w[k]), how)
+
+    sign = _sign_classes(v, tol)
+    bounds = np.flatnonzero(np.diff(np.concatenate([[0], (sign != 2).astype(int), [0]])))
+    for start, stop in zip(bounds[::2], bounds[1::2], strict=True):  # finite stretches
+        det = [i for i in range(start, stop) if sign[i] != 0]
+        if not det:
+            out.append(smallest(start, stop - 1, "flat"))
+            continue
+        if det[0] > start:
+            out.append(smallest(start, det[0] - 1, "edge"))
+        for i, j in zip(det[:-1], det[1:], strict=True):
+            if sign[i] != sign[j]:
+                try:  # exact values of opposite signs at both ends
+                    r = scipy.optimize.brentq(fun, w[i], w[j], xtol=1e-14, rtol=1e-13)
+                    out.append(_Crossing(float(r), "bracketed"))
+                except (ValueError, RuntimeError):
+                    out.append(smallest(i, j, "grid point"))  # never dropped
+            elif j > i + 1:
+                out.append(smallest(i + 1, j - 1, "touch"))
+        if det[-1] < stop - 1:
+            out.append(smallest(det[-1] + 1, stop - 1, "edge"))
+    return out
+
+
+_HOW = {
+    "grid point": "taken at a grid point (the root finder failed on an exact sign change)",
+    "touch": "a touch (the sampled response reaches it without changing sign)",
+    "edge": "at the edge of the grid (the response there is at rounding level)",
+    "flat": "on a stretch where the response is at rounding level throughout",
+}
 
 
 def classical_margins(
@@ -278,14 +373,49 @@ def classical_margins(
 ) -> ClassicalMargins:
     """Gain, phase and delay margins of a SISO loop transfer ``L`` (negative feedback).
 
+    The crossings are found as zeros of ``log |L(j w)|`` (gain crossovers) and of
+    ``Im L(j w) / |L(j w)|`` (phase crossovers when ``Re L < 0``) over ``w > 0``:
+
+    1. The analysis grid is ``grid`` merged with the exact crossover candidates of ``L``
+       (:func:`~fahv_analysis.linear.frequency_grid.unit_gain_candidates`,
+       :func:`~fahv_analysis.linear.frequency_grid.real_axis_candidates`, each with
+       neighbours at relative offsets ``1e-6`` and ``1e-3``), so that no crossing depends
+       on the spacing of ``grid``. The limits ``w = 0`` (``L(0)`` real: a phase crossover
+       when ``L(0) < 0``) and ``w = inf`` (``D < 0``) are always included. For a loop with
+       poles at the origin (counted with the tolerance of
+       :mod:`~fahv_analysis.linear.axis_poles`) the frequencies below its
+       :func:`~fahv_analysis.linear.frequency_grid.integrator_band` are not used: there
+       ``L`` is the response of its integrators, which crosses nothing, and the computed
+       response is not reliable (a note says so when grid points are dropped).
+    2. Each sampled value is classified as positive, negative or *at rounding level*
+       (``|value| <= CROSSING_TOLERANCE``). Only a sign change between values beyond the
+       tolerance is a crossing, so an asymptote along the real axis (a type-2 or type-3
+       loop at high frequency, where a sampled ``Im L`` may round to exactly 0.0) gives
+       none.
+    3. The samples are made consistent with the exact response (LU solves at the single
+       frequency): every sample at rounding level and both ends of every sampled sign
+       change are replaced by exact values, repeatedly, until every sign change is
+       bounded by exact values of opposite signs. Where the sampled and the exact values
+       disagree (the issue of a crossing inserted as a grid point, sampled ``+1e-15``
+       and exact ``-1e-15``), the sign change moves to the neighbouring interval where the
+       exact values do change sign: a crossing is never dropped. Each sign change is
+       refined by Brent's method; should the root finder fail, the crossing is taken at
+       the sample of smallest exact ``|value|`` and ``notes`` says so.
+    4. Exact values at rounding level between two trusted values of the *same* sign are a
+       *touch* (the curve reaches the unit circle or the real axis without crossing it):
+       it counts as a crossing at the sample of smallest ``|value|`` (a gain factor or a
+       phase change puts closed-loop poles on the imaginary axis there), with a note; so
+       does a run at rounding level at either end of the grid (a crossing at the first or
+       last grid point).
+
     Parameters
     ----------
     loop : StateSpaceData
         ``L`` (1 x 1).
     grid : FrequencyGrid or ndarray
-        Frequencies [rad/s] that bracket the crossovers
-        (:func:`~fahv_analysis.linear.frequency_grid.automatic_frequency_grid`); roots are
-        refined with Brent's method on the exact response.
+        Frequencies [rad/s], increasing and non-negative
+        (:func:`~fahv_analysis.linear.frequency_grid.automatic_frequency_grid` or any
+        user grid); merged with the exact candidates as above.
     stable : bool, optional
         Nominal closed-loop stability if known (default: from the poles of ``(1 + L)^-1``).
 
@@ -295,36 +425,68 @@ def classical_margins(
     """
     if loop.shape != (1, 1):
         raise ValueError(f"classical margins need a SISO loop, got shape {loop.shape}")
-    w = np.asarray(grid.omega if isinstance(grid, FrequencyGrid) else grid, dtype=float)
-    if w.ndim != 1 or w.size < 2 or np.any(np.diff(w) <= 0) or w[0] < 0:
+    w_user = np.asarray(grid.omega if isinstance(grid, FrequencyGrid) else grid, dtype=float)
+    if w_user.ndim != 1 or w_user.size < 2 or np.any(np.diff(w_user) <= 0) or w_user[0] < 0:
         raise ValueError("the frequency grid must be increasing, non-negative, >= 2 points")
+    if not np.all(np.isfinite(w_user)):
+        raise ValueError("the frequency grid must be finite")
     b = loop.balanced()
     L = _scalar_response(b)
     d = float(b.D[0, 0])
     cl_poles = closed_loop_poles(b)
     ps = pole_summary(cl_poles)
     is_stable = ps.stable if stable is None else bool(stable)
-    ol_poles = b.poles()
-    p_ol, k_origin, k_axis = _axis_pole_counts(ol_poles)
-    if k_origin and w[0] == 0.0:
-        w = w[1:]  # L(0) is infinite: the integrator's phase does not cross at w = 0
-    Lw = b.response(w)[:, 0, 0]
+    ap = axis_poles(b)
+    notes: list[str] = []
+
+    w_low = integrator_band(b, ap)
+    offsets = 1.0 + np.array([-1e-3, -1e-6, 0.0, 1e-6, 1e-3])
+    cands = np.concatenate([unit_gain_candidates(b), real_axis_candidates(b)])
+    w = np.unique(np.concatenate([w_user, (cands[:, None] * offsets[None, :]).ravel()]))
+    w = w[w > w_low]
+    dropped = int(np.sum((w_user > 0.0) & (w_user <= w_low)))
+    if dropped:
+        notes.append(
+            f"{dropped} grid point(s) below {w_low:.3g} rad/s not searched: there L is the "
+            f"response of its {ap.origin} pole(s) at the origin"
+        )
+    # sampled to better than the crossing tolerance (modal evaluation only where accurate)
+    Lw = frequency_response(b, w, modal_error_limit=0.1 * CROSSING_TOLERANCE)[:, 0, 0]
 
     with np.errstate(divide="ignore", invalid="ignore"):
         logmag = np.log(np.abs(Lw))
         im_norm = Lw.imag / np.abs(Lw)
-    gc = _roots_between(lambda x: math.log(abs(L(x))), w, logmag)
-    gc = [x for x in gc if x > 0.0]
+
+    def log_gain(x: float) -> float:
+        return math.log(abs(L(x)))
+
+    def im_over_abs(x: float) -> float:
+        v = L(x)
+        return v.imag / abs(v)
+
+    gc_found = _crossings(log_gain, w, logmag, CROSSING_TOLERANCE)
+    pc_found = _crossings(im_over_abs, w, im_norm, CROSSING_TOLERANCE)
+    for c, what in [(c, "gain crossover") for c in gc_found] + [
+        (c, "phase crossover") for c in pc_found
+    ]:
+        if c.how != "bracketed" and (what == "gain crossover" or L(c.frequency).real < 0.0):
+            notes.append(f"{what} at {c.frequency:.6g} rad/s {_HOW[c.how]}")
+    gc = sorted({c.frequency for c in gc_found if c.frequency > 0.0})
     pms = [math.degrees(np.angle(-L(x))) for x in gc]
 
-    pc = _roots_between(lambda x: L(x).imag / abs(L(x)), w, im_norm)
     crossings: list[tuple[float, float]] = []  # (frequency, critical gain)
-    for x in pc:
+    L0 = None
+    if ap.origin == 0:
+        try:
+            L0 = L(0.0)
+        except np.linalg.LinAlgError:
+            notes.append("L(0) not computable (A singular): the crossing at w = 0 unchecked")
+    if L0 is not None and np.isfinite(L0) and L0.real < 0.0:
+        crossings.append((0.0, 1.0 / abs(L0)))
+    for x in sorted({c.frequency for c in pc_found}):
         val = L(x)
         if val.real < 0.0:
             crossings.append((x, 1.0 / abs(val)))
-    if w[0] == 0.0 and np.isfinite(Lw[0]) and Lw[0].real < 0.0:
-        crossings = [(0.0, 1.0 / abs(Lw[0]))] + [c for c in crossings if c[0] > 0.0]
     if d < 0.0:
         crossings.append((math.inf, 1.0 / abs(d)))
 
@@ -343,31 +505,31 @@ def classical_margins(
     if abs(d) >= 1.0:
         dm, dm_w = 0.0, math.inf
 
-    winding_ok = None if k_axis else _winding_consistent(w, Lw, d, p_ol, ps.n_unstable, k_origin)
-    notes = []
+    if ap.imaginary_axis or w.size == 0:
+        winding_ok = None
+    else:
+        w_wind, L_wind = w, Lw
+        if L0 is not None:
+            w_wind, L_wind = np.concatenate([[0.0], w]), np.concatenate([[L0], Lw])
+        winding_ok = _winding_consistent(
+            w_wind, L_wind, d, ap.unstable, ps.n_unstable, ap.origin
+        )
     if winding_ok is False:
         notes.append("the phase of 1 + L over the grid does not match the pole count")
+    common = dict(
+        gain_crossovers=tuple(gc),
+        phase_margins=tuple(pms),
+        phase_crossovers=tuple(x for x, _ in crossings),
+        critical_gains=tuple(k for _, k in crossings),
+        open_loop_unstable_poles=ap.unstable,
+        winding_consistent=winding_ok,
+        integrators=ap.origin,
+        notes=tuple(notes),
+    )
     if not is_stable:
-        reason = "; ".join([_instability_reason(ps), *notes])
         nan = math.nan
-        return ClassicalMargins(
-            False,
-            reason,
-            nan,
-            nan,
-            nan,
-            nan,
-            nan,
-            nan,
-            nan,
-            nan,
-            tuple(gc),
-            tuple(pms),
-            tuple(x for x, _ in crossings),
-            tuple(k for _, k in crossings),
-            p_ol,
-            winding_ok,
-        )
+        reason = "; ".join([_instability_reason(ps), *notes])
+        return ClassicalMargins(False, reason, nan, nan, nan, nan, nan, nan, nan, nan, **common)
     return ClassicalMargins(
         True,
         "; ".join(notes),
@@ -379,25 +541,8 @@ def classical_margins(
         float(pm_w),
         float(dm),
         float(dm_w),
-        tuple(gc),
-        tuple(pms),
-        tuple(x for x, _ in crossings),
-        tuple(k for _, k in crossings),
-        p_ol,
-        winding_ok,
+        **common,
     )
-
-
-def _axis_pole_counts(poles: np.ndarray, tol: float = 1e-9) -> tuple[int, int, int]:
-    """``(P, k0, k_axis)``: poles with Re > 0 off the axis, poles at the origin, other
-    poles on the imaginary axis (relative tolerance ``tol``)."""
-    s = np.asarray(poles, dtype=complex)
-    scale = max(1.0, float(np.max(np.abs(s)))) if s.size else 1.0
-    on_axis = np.abs(s.real) <= tol * np.maximum(1.0, np.abs(s))
-    at_origin = np.abs(s) <= tol * scale
-    p = int(np.sum((s.real > 0.0) & ~on_axis))
-    k0 = int(np.sum(at_origin))
-    return p, k0, int(np.sum(on_axis)) - k0
 
 
 def _winding_consistent(

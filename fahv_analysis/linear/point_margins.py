@@ -23,6 +23,7 @@ import numpy as np
 from ..closed_loop import ClosedLoop
 from ..engines.compiled import CompiledLoop, compile_closed_loop
 from ..trim import TrimResult
+from .axis_poles import axis_poles
 from .frequency_grid import LOCAL_POINTS, POINTS_PER_DECADE, automatic_frequency_grid
 from .linearize import full_linearization
 from .loops import LOOPS, loop_transfers
@@ -91,13 +92,20 @@ class LoopMargins:
     disk : DiskMargin
         Disk margin (loop-at-a-time for SISO loops; simultaneous for ``multiloop``).
     open_loop_unstable_poles : int
-        Poles of the loop transfer with Re >= 0 (the loop broken there).
+        Poles of the loop transfer (the loop broken there) in the open right half plane,
+        counted the same way for every loop with the tolerance of
+        :mod:`~fahv_analysis.linear.axis_poles` (a pole on the imaginary axis, such as the
+        plant's zero pole in the multiloop transfer, is not counted here).
+    open_loop_axis_poles : int
+        Poles of the loop transfer on the imaginary axis (at the origin included), same
+        tolerance.
     """
 
     loop: str
     classical: ClassicalMargins | None
     disk: DiskMargin
     open_loop_unstable_poles: int
+    open_loop_axis_poles: int = 0
 
 
 @dataclass(frozen=True)
@@ -228,14 +236,14 @@ def _analyse(
     loops: dict[str, LoopMargins] = {}
     notes: list[str] = []
     for name, lt in ls.loops.items():
-        n_rhp = int(np.sum(lt.loop.poles().real >= 0.0))
+        ap = axis_poles(lt.loop)
         cm = None
         if lt.loop.shape == (1, 1):
             cm = classical_margins(lt.loop, grid, stable=ps.stable)
             if ps.stable and cm.reason:
                 notes.append(f"{name}: {cm.reason}")
         dm = disk_margin(lt.loop, grid, skew=opt.skew, stable=ps.stable, refine=int(opt.refine))
-        loops[name] = LoopMargins(name, cm, dm, n_rhp)
+        loops[name] = LoopMargins(name, cm, dm, ap.unstable, ap.origin + ap.imaginary_axis)
     if ls.pole_mismatch > 1e-6:
         notes.append(f"loop transfers disagree with the closed loop (poles {ls.pole_mismatch:.2e})")
     removed = dict(ls.closed_loop.removed)
@@ -283,7 +291,9 @@ COLUMNS: dict[str, str] = {
     "z_h_ft": "steady altitude error h - h_d [ft]",
     "S_gamma_rad": "steady FPA surface S_gamma [rad]",
     "stable": "reduced closed loop (adaptation frozen) stable",
-    "open_loop_unstable_poles": "poles of the loop transfer with Re >= 0",
+    "open_loop_unstable_poles": "poles of the loop transfer with Re > tol (open RHP; tol: "
+    "linear.axis_poles)",
+    "open_loop_axis_poles": "poles of the loop transfer on the imaginary axis, |Re| <= tol",
     "gm_increase": "smallest destabilising gain factor > 1 (inf: none)",
     "gm_increase_db": "the same [dB]",
     "gm_increase_freq_radps": "its phase crossover [rad/s]",
@@ -338,6 +348,7 @@ def _row(
         delta_e_authority_percent=(tr.authority["delta_e"]["min_percent"] if tr.converged else nan),
         stable="",
         open_loop_unstable_poles="",
+        open_loop_axis_poles="",
         gain_crossovers="",
         winding_consistent="",
         n_frequencies=pm.grid_size,
@@ -366,6 +377,7 @@ def _row(
     if lm is None:
         return row
     row["open_loop_unstable_poles"] = lm.open_loop_unstable_poles
+    row["open_loop_axis_poles"] = lm.open_loop_axis_poles
     cm = lm.classical
     if cm is not None:
         row.update(

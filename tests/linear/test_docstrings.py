@@ -10,6 +10,7 @@ import re
 import pytest
 
 MODULES = (
+    "fahv_analysis.linear.axis_poles",
     "fahv_analysis.linear.frequency_grid",
     "fahv_analysis.linear.margins",
     "fahv_analysis.linear.loops",
