@@ -511,9 +511,7 @@ def classical_margins(
         w_wind, L_wind = w, Lw
         if L0 is not None:
             w_wind, L_wind = np.concatenate([[0.0], w]), np.concatenate([[L0], Lw])
-        winding_ok = _winding_consistent(
-            w_wind, L_wind, d, ap.unstable, ps.n_unstable, ap.origin
-        )
+        winding_ok = _winding_consistent(w_wind, L_wind, d, ap.unstable, ps.n_unstable, ap.origin)
     if winding_ok is False:
         notes.append("the phase of 1 + L over the grid does not match the pole count")
     common = dict(

@@ -168,3 +168,22 @@ def test_bad_arguments():
         envelope_margins(grid=GRID, workers=0, progress=False)
     with pytest.raises(ValueError, match="start method"):
         envelope_margins(grid=GRID, workers=2, start_method="teleport", progress=False)
+
+
+def test_open_loop_poles_are_counted_the_same_way_in_every_row():
+    """Issue 12: on the 4 x 4 grid the multiloop count read 2, 2, 2, 1 because the sign of
+    the plant's zero pole (about +-1e-15 rad/s) flipped with rounding. Counted with the
+    tolerance of linear.axis_poles it is one unstable pole (the short period) and one pole
+    on the axis at every analysed point; the loop-at-a-time rows count as their classical
+    margins do."""
+    run = envelope_margins(grid=(4, 4), progress=False, maps=False)
+    ok = [r for r in run.rows if r["status"] == "ok"]
+    assert len(ok) == 12
+    multi = [r for r in ok if r["loop"] == "multiloop"]
+    assert {(r["open_loop_unstable_poles"], r["open_loop_axis_poles"]) for r in multi} == {(1, 1)}
+    for loop in ("phi", "delta_e"):
+        rows = [r for r in ok if r["loop"] == loop]
+        assert {(r["open_loop_unstable_poles"], r["open_loop_axis_poles"]) for r in rows} == {
+            (1, 0)
+        }
+        assert all(r["winding_consistent"] is True for r in rows)

@@ -165,3 +165,14 @@ def test_bad_arguments(closed_loops, nominal_trim):
         MarginOptions(skew=1.5)
     with pytest.raises(ValueError, match="points_per_decade"):
         MarginOptions(points_per_decade=0)
+
+
+def test_loop_rows_and_classical_margins_count_poles_alike(nominal):
+    for design in DESIGNS:
+        _, pm = nominal[design]
+        for name in ("phi", "delta_e"):
+            lm = pm.loops[name]
+            assert lm.open_loop_unstable_poles == lm.classical.open_loop_unstable_poles == 1
+            assert lm.open_loop_axis_poles == lm.classical.integrators == 0
+        multi = pm.loops["multiloop"]
+        assert (multi.open_loop_unstable_poles, multi.open_loop_axis_poles) == (1, 1)
