@@ -25,13 +25,33 @@ error is ``O(eps^2)``. Differences are measured relative to each matrix column,
 is below 8e-6 at the points tried (nominal trim, (9000 ft/s, 95 000 ft), (10 500 ft/s,
 110 000 ft); all designs, all breaks), limited by the representation of ``x + eps``
 (the spacing of doubles at h = 1e5 ft is 1.5e-11 ft, a 1.5e-5 relative error of the
-step); the tests use 1e-4. A larger step is not safe: with ``eps = 1e-5`` the elevator
-command moves by ``8000 eps = 0.08`` rad and can cross the saturation near the edge of
-the envelope.
+step); the tests use 1e-4.
+
+*Switching surfaces.* The closed loop switches where a saturation input reaches its
+limit (``phi_c``, ``delta_e_c``), where a robust term enters its dead band
+(``|z_V| = psi_V``, ``|S_Q| = psi_Q``) and where the printed sigma enters its band
+(``|sigma| = psi``): the switching functions of
+:func:`~fahv_analysis.engines.compiled.switching_values`. The exact Jacobians hold the
+branches of the operating point; a difference step that crosses a surface differentiates
+another branch, which is no disagreement of the models (with ``eps = 1e-6`` the elevator
+command moves by up to ``8000 eps = 0.008`` rad, so a trim ``delta_e`` 0.002 rad from its
+limit gave a 0.377 "error" in ``C``). The step is therefore chosen per column from the
+distance to the nearest surface: a state or input ``j`` is stepped by
+``h_j = min(eps, SWITCH_SAFETY min_k |w_k| / |dw_k/dx_j|)`` (``w_k`` the switching values
+at the operating point, their gradients from the exact Jacobians), rounded down to
+``eps`` times a power of two; ``control.linearize`` (one step for every column) is applied
+to the interconnect in the scaled coordinates ``z_j = x_j / (h_j / eps)``, an exact
+change of variables, and its Jacobians are scaled back. A column whose safe step (below ``eps``) is so
+small that the representation of ``x_j + h_j`` is off by more than
+:data:`MAX_STEP_ROUNDING` of the step (the operating point lies on, or within rounding of,
+a switching surface: the Jacobian is not unique there) makes the comparison *not
+comparable here*: :attr:`LinearizationCrosscheck.comparable` is False, the errors are
+``nan`` and the reason names the surface.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -39,9 +59,44 @@ import control
 import numpy as np
 
 from ..closed_loop import ClosedLoop
-from ..engines.compiled import LOOP_BREAKS, SIGNAL_NAMES, compile_closed_loop
+from ..engines.compiled import (
+    LOOP_BREAKS,
+    N_SWITCH,
+    S_SIGMA_DE,
+    S_SIGMA_PHI,
+    SIGNAL_NAMES,
+    W_DE_HIGH,
+    W_DE_LOW,
+    W_PHI_HIGH,
+    W_PHI_LOW,
+    W_SIG_DE,
+    W_SIG_PHI,
+    W_XI_DE,
+    W_XI_PHI,
+    CompiledLoop,
+    compile_closed_loop,
+    switching_values,
+)
 from .linearize import _operating_modes, compiled_jacobians
 from .operating_point import OperatingPoint
+
+#: a difference step may move a switching function by at most this fraction of its
+#: distance to zero (first order; module docstring)
+SWITCH_SAFETY = 0.1
+#: largest relative error of a difference step from the representation of ``x + h``
+MAX_STEP_ROUNDING = 1e-4
+
+#: switching functions: (name, signal whose value it follows, or None for a state)
+_SWITCHES = {
+    W_PHI_HIGH: ("phi_c at its upper limit", "phi_c"),
+    W_PHI_LOW: ("phi_c at its lower limit", "phi_c"),
+    W_DE_HIGH: ("delta_e_c at its upper limit", "delta_e_c"),
+    W_DE_LOW: ("delta_e_c at its lower limit", "delta_e_c"),
+    W_XI_PHI: ("|z_V| = psi_V (xi_phi dead band)", "z_V"),
+    W_XI_DE: ("|S_Q| = psi_Q (xi_delta_e dead band)", "S_Q"),
+    W_SIG_PHI: ("|sigma_phi| = psi_phi (printed sigma band)", None),
+    W_SIG_DE: ("|sigma_delta_e| = psi_delta_e (printed sigma band)", None),
+}
 
 
 def broken_loop_interconnect(
@@ -110,9 +165,21 @@ class LinearizationCrosscheck:
     max_abs : dict
         Per matrix: largest absolute difference.
     eps : float
-        Difference step of ``control.linearize``.
+        Difference step of ``control.linearize`` (the largest; columns near a switching
+        surface are stepped less, module docstring).
     scheme : str
         ``"central"`` or ``"forward"``.
+    comparable : bool
+        False when the operating point lies within rounding of a switching surface (no
+        finite difference stays on its branch): ``errors`` and ``max_abs`` are ``nan``.
+    reason : str
+        Why not comparable, or which columns were stepped less than ``eps`` and why.
+    smallest_step : float
+        Smallest difference step used (state or input units).
+    nearest_switch : str
+        The switching surface nearest to the operating point (in difference steps).
+    switch_distance : float
+        Its switching value at the operating point (units of its signal).
     """
 
     breaks: tuple[str, ...]
@@ -120,10 +187,16 @@ class LinearizationCrosscheck:
     max_abs: dict[str, float]
     eps: float
     scheme: str
+    comparable: bool = True
+    reason: str = ""
+    smallest_step: float = math.nan
+    nearest_switch: str = ""
+    switch_distance: float = math.nan
 
     @property
     def worst(self) -> float:
-        """Largest column-scaled difference over all matrices."""
+        """Largest column-scaled difference over all matrices (``nan`` when not
+        comparable)."""
         return max(self.errors.values())
 
 
@@ -132,6 +205,103 @@ def _column_scaled(exact: np.ndarray, approx: np.ndarray, floor: float) -> float
         return 0.0
     scale = np.maximum(np.max(np.abs(exact), axis=0), floor)
     return float(np.max(np.abs(approx - exact) / scale[None, :]))
+
+
+@dataclass(frozen=True)
+class _Steps:
+    scale_x: np.ndarray  # step / eps per state (powers of two, <= 1)
+    scale_u: np.ndarray
+    smallest: float
+    nearest: str
+    distance: float
+    limited: str  # which columns were limited, and by what
+    blocked: str  # non-empty: not comparable here
+
+
+def _difference_steps(
+    cc: CompiledLoop,
+    x: np.ndarray,
+    u: np.ndarray,
+    C: np.ndarray,
+    D: np.ndarray,
+    eps: float,
+    input_names: tuple[str, ...],
+) -> _Steps:
+    """Per-column difference steps that keep every switching function on its side
+    (module docstring). ``cc`` is the unbroken compiled loop at ``(x, u[:len(op.u)])``;
+    ``C``, ``D`` the exact signal Jacobians of the loop being compared (all signals)."""
+    _, sig = cc.evaluate(x, u[: cc.n_inputs])
+    w0 = np.empty(N_SWITCH)
+    switching_values(x, cc.ix, cc.config, sig, w0)
+    n, m = C.shape[1], D.shape[1]
+    step_x = np.full(n, eps)
+    step_u = np.full(m, eps)
+    why_x = [""] * n
+    why_u = [""] * m
+    nearest, nearest_key, nearest_d = "", math.inf, math.nan
+    has_sigma = {W_SIG_PHI: S_SIGMA_PHI, W_SIG_DE: S_SIGMA_DE}
+    for k, (name, signal) in _SWITCHES.items():
+        if signal is None:
+            slot = int(cc.ix[has_sigma[k]])
+            if w0[k] == 1.0 or slot < 0:  # no printed sigma in this design
+                continue
+            gx, gu = np.zeros(n), np.zeros(m)
+            gx[slot] = 1.0
+        else:
+            row = SIGNAL_NAMES.index(signal)
+            gx, gu = np.abs(C[row]), np.abs(D[row])
+        d = abs(float(w0[k]))
+        worst_rate = max(float(np.max(gx, initial=0.0)), float(np.max(gu, initial=0.0)))
+        if worst_rate > 0.0 and d / worst_rate < nearest_key:
+            nearest, nearest_key, nearest_d = name, d / worst_rate, d
+        for g, step, why in ((gx, step_x, why_x), (gu, step_u, why_u)):
+            with np.errstate(divide="ignore"):
+                safe = np.where(g > 0.0, SWITCH_SAFETY * d / g, np.inf)
+            tighter = safe < step
+            step[tighter] = safe[tighter]
+            for j in np.flatnonzero(tighter):
+                why[j] = name
+    # powers of two (exact scaling) not above the safe steps
+    scale_x = np.exp2(np.floor(np.log2(np.maximum(step_x / eps, 1e-300))))
+    scale_u = np.exp2(np.floor(np.log2(np.maximum(step_u / eps, 1e-300))))
+    scale_x = np.minimum(scale_x, 1.0)
+    scale_u = np.minimum(scale_u, 1.0)
+    blocked, limited = [], []
+    for names, vals, scale, why in (
+        (cc.state_names, x, scale_x, why_x),
+        (input_names, u, scale_u, why_u),
+    ):
+        for j in range(len(vals)):
+            if scale[j] >= 1.0:
+                continue  # the requested step (its rounding is the caller's choice)
+            h = scale[j] * eps
+            if h <= 0.0 or np.spacing(abs(float(vals[j]))) > MAX_STEP_ROUNDING * h:
+                blocked.append(f"{names[j]} (safe step {h:.2g}, {why[j]})")
+            else:
+                limited.append(f"{names[j]} {h:.2g} ({why[j]})")
+    smallest = float(min(np.min(scale_x, initial=1.0), np.min(scale_u, initial=1.0)) * eps)
+    return _Steps(
+        scale_x, scale_u, smallest, nearest, nearest_d, "; ".join(limited), "; ".join(blocked)
+    )
+
+
+def _scaled_twin(sys, scale_x: np.ndarray, scale_u: np.ndarray):
+    """The interconnect in the coordinates ``z = x / scale_x``, ``v = u / scale_u``."""
+
+    def updfcn(t, z, v, params=None):
+        return np.asarray(sys.dynamics(t, scale_x * z, scale_u * v)) / scale_x
+
+    def outfcn(t, z, v, params=None):
+        return np.asarray(sys.output(t, scale_x * z, scale_u * v))
+
+    return control.nlsys(
+        updfcn,
+        outfcn,
+        inputs=sys.ninputs,
+        outputs=sys.noutputs,
+        states=sys.nstates,
+        name=f"{sys.name}_scaled",
+    )
 
 
 def linearization_crosscheck(
@@ -181,16 +351,41 @@ def linearization_crosscheck(
         outputs = ["z_V", "S_gamma", "phi", "delta_e"]
     rows = [SIGNAL_NAMES.index(o) for o in outputs]
     out_idx = [list(sys.output_labels).index(o) for o in outputs]
-    steps = (eps, -eps) if scheme == "central" else (eps,)
-    lins = [control.linearize(sys, op.x, u_full, eps=h) for h in steps]
+    st = _difference_steps(
+        compile_closed_loop(cl), np.asarray(op.x), u_full, C, D, eps, tuple(sys.input_labels)
+    )
+    if st.blocked:
+        nan = {k: math.nan for k in "ABCD"}
+        reason = (
+            "not comparable here: the operating point is within rounding of a switching "
+            f"surface for {st.blocked}"
+        )
+        return LinearizationCrosscheck(
+            breaks, nan, dict(nan), eps, scheme, False, reason, st.smallest, st.nearest,
+            st.distance,
+        )  # fmt: skip
+    sx, su = st.scale_x, st.scale_u
+    scaled = bool(np.any(sx < 1.0) or np.any(su < 1.0))
+    target = _scaled_twin(sys, sx, su) if scaled else sys
+    x0, u0 = np.asarray(op.x) / sx, u_full / su  # exact: powers of two
+    signs = (1.0, -1.0) if scheme == "central" else (1.0,)
+    lins = [control.linearize(target, x0, u0, eps=s * eps) for s in signs]
 
     def mean(attr: str) -> np.ndarray:
         return sum(np.asarray(getattr(lin, attr)) for lin in lins) / len(lins)
 
+    # back to the coordinates x, u
+    A_fd = sx[:, None] * mean("A") / sx[None, :]
+    B_fd = sx[:, None] * mean("B") / su[None, :]
+    C_fd = mean("C") / sx[None, :]
+    D_fd = mean("D") / su[None, :]
     exact = {"A": A, "B": B, "C": C[rows], "D": D[rows]}
-    approx = {"A": mean("A"), "B": mean("B"), "C": mean("C")[out_idx], "D": mean("D")[out_idx]}
+    approx = {"A": A_fd, "B": B_fd, "C": C_fd[out_idx], "D": D_fd[out_idx]}
     errors = {k: _column_scaled(exact[k], approx[k], floor) for k in exact}
     max_abs = {
         k: float(np.max(np.abs(exact[k] - approx[k]))) if exact[k].size else 0.0 for k in exact
     }
-    return LinearizationCrosscheck(breaks, errors, max_abs, eps, scheme)
+    reason = f"steps below eps near a switching surface: {st.limited}" if st.limited else ""
+    return LinearizationCrosscheck(
+        breaks, errors, max_abs, eps, scheme, True, reason, st.smallest, st.nearest, st.distance
+    )

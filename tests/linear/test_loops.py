@@ -110,3 +110,57 @@ def test_loop_transfer_names_and_errors(operating_points):
         loop_at_a_time(lt.loop, 2)
     with pytest.raises(ValueError, match="scheme"):
         linearization_crosscheck(cl, op, scheme="backward")
+
+
+def _near_the_elevator_limit(params, gains, margin: float):
+    """The nominal trim with the elevator's upper limit ``margin`` rad above its trim
+    deflection: the closed loop sits that close to the delta_e saturation (issue 12)."""
+    from fahv_analysis.closed_loop import build_closed_loop
+    from fahv_analysis.params.schema import Range
+
+    trim = trim_level_flight(params.nominal.V, params.nominal.h, 0.0, params)
+    lim = params.input_limits.delta_e
+    near = params.with_values({"input_limits.delta_e": Range(lim.lower, trim.delta_e + margin)})
+    trim = trim_level_flight(near.nominal.V, near.nominal.h, 0.0, near)
+    assert trim.ok, trim.reason
+    cl = build_closed_loop("constrained", near, gains, reference="external")
+    op = closed_loop_operating_point(cl, trim)
+    assert op.ok, op.reason
+    return cl, op
+
+
+@pytest.mark.parametrize("breaks", BREAKS)
+def test_difference_step_stays_off_a_nearby_saturation(params, gains, breaks):
+    """Trim delta_e 0.002 rad from its limit: a plain step of 1e-6 moves the elevator
+    command by up to 0.008 rad, across the limit (a 0.375 "error" in C); the step chosen
+    from the distance to the surface gives the agreement of the interior points."""
+    import control
+
+    from fahv_analysis.linear.linearize import full_linearization
+
+    cl, op = _near_the_elevator_limit(params, gains, 0.002)
+    if not breaks:  # the situation is real: control.linearize with its plain step crosses
+        exact = full_linearization(cl, op, outputs=("delta_e",))
+        lin = control.linearize(cl.system, op.x, op.u, eps=1e-6)
+        row = list(cl.system.output_labels).index("delta_e")
+        err = np.max(np.abs(np.asarray(lin.C)[row] - exact.C[0])) / np.max(np.abs(exact.C[0]))
+        assert err > 0.1
+    res = linearization_crosscheck(cl, op, breaks)
+    assert res.comparable and res.worst < 1e-4, res.errors
+    assert "delta_e_c at its upper limit" in res.nearest_switch
+    assert res.switch_distance == pytest.approx(0.002, rel=1e-6)
+    assert res.smallest_step < 1e-6 and "delta_e_c" in res.reason
+
+
+def test_on_a_switching_surface_the_linearizations_are_not_comparable(params, gains):
+    cl, op = _near_the_elevator_limit(params, gains, 1e-13)
+    res = linearization_crosscheck(cl, op, ("delta_e",))
+    assert not res.comparable
+    assert "not comparable here" in res.reason and "delta_e_c at its upper limit" in res.reason
+    assert all(np.isnan(v) for v in res.errors.values()) and np.isnan(res.worst)
+
+
+def test_far_from_every_surface_the_step_is_eps(operating_points):
+    cl, op = operating_points[("constrained", 7846.0)]
+    res = linearization_crosscheck(cl, op, ("phi",))
+    assert res.comparable and res.reason == "" and res.smallest_step == res.eps
