@@ -41,8 +41,8 @@ distance to the nearest surface: a state or input ``j`` is stepped by
 at the operating point, their gradients from the exact Jacobians), rounded down to
 ``eps`` times a power of two; ``control.linearize`` (one step for every column) is applied
 to the interconnect in the scaled coordinates ``z_j = x_j / (h_j / eps)``, an exact
-change of variables, and its Jacobians are scaled back. A column whose safe step (below ``eps``) is so
-small that the representation of ``x_j + h_j`` is off by more than
+change of variables, and its Jacobians are scaled back. A column whose safe step (below
+``eps``) is so small that the representation of ``x_j + h_j`` is off by more than
 :data:`MAX_STEP_ROUNDING` of the step (the operating point lies on, or within rounding of,
 a switching surface: the Jacobian is not unique there) makes the comparison *not
 comparable here*: :attr:`LinearizationCrosscheck.comparable` is False, the errors are

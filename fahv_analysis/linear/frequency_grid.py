@@ -6,13 +6,18 @@ the grid from the systems themselves:
 
 1. *Features*: the poles of every loop transfer (open loop), the poles of the closed loop
    and the transmission zeros of every SISO loop, each with its natural frequency
-   ``omega_n = |s|`` [rad/s] and damping ratio ``zeta = -Re(s)/|s|``.
+   ``omega_n = |s|`` [rad/s] and damping ratio ``zeta = -Re(s)/|s|``. Poles at the origin
+   (integrators, counted with the tolerance of :mod:`~fahv_analysis.linear.axis_poles`,
+   which recognises a repeated pole split by rounding) carry no frequency: a type-3
+   loop's triple pole, computed at ``2e-6`` rad/s, does not stretch the grid down there.
 2. *Exact crossover candidates* of every SISO loop ``L``: the frequencies where
    ``|L(j omega)| = 1`` (gain crossovers) are the imaginary-axis zeros of
    ``1 - L~(s) L(s)``, and those where ``L(j omega)`` is real (phase crossovers, when
    negative) are the imaginary-axis zeros of ``L(s) - L~(s)``, with
    ``L~(s) = L(-s)^T`` (the state-space test of Boyd, Balakrishnan and Kabamba, Math.
    Control Signals Systems 2, 1989, written as invariant zeros of a Rosenbrock pencil).
+   Candidates inside a loop's :func:`integrator_band` are dropped (there the response is
+   that of the poles at the origin).
 3. The grid: a logarithmic base grid from two decades below the slowest feature to one
    decade above the fastest (``points_per_decade``), plus, around every lightly damped
    feature (``zeta < 0.5``), ``local_points`` points spaced in ``zeta``-widths over
@@ -22,12 +27,15 @@ the grid from the systems themselves:
    ``omega = 0``.
 
 The margin functions (:mod:`fahv_analysis.linear.margins`) detect sign changes on this
-grid and refine every root with Brent's method on the exact frequency response, so the
-reported crossover frequencies do not depend on the grid spacing.
+grid (merged with the candidates again in
+:func:`~fahv_analysis.linear.margins.classical_margins`, so that any user grid works) and
+refine every root with Brent's method on the exact frequency response, so the reported
+crossover frequencies do not depend on the grid spacing.
 
 Frequency responses are evaluated from the state-space data after diagonal balancing of
 ``A`` (:func:`scipy.linalg.matrix_balance`, an exact similarity in powers of 2), as
-``C (j omega I - A)^-1 B + D`` by batched LU solves.
+``C (j omega I - A)^-1 B + D`` in the modal basis where that is accurate, else by batched
+LU solves (:func:`frequency_response`).
 """
 
 from __future__ import annotations

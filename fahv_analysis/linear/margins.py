@@ -40,8 +40,17 @@ margins", IEEE Control Systems Magazine 40(5), 2020)
     variations ``+-phase`` (formulas in :func:`disk_equivalents`); they are never larger
     than the classical margins (a disk contains those pure gain and pure phase changes).
 
+Crossings (:func:`classical_margins`) are searched on the given grid merged with the exact
+crossover candidates of the loop, classified against a rounding tolerance and confirmed by
+the exact response before they are refined: a crossing is never dropped (issue 12: a
+crossing inserted as a grid point was lost when the sampled and the exact values there had
+opposite signs at 1e-15) and an asymptote along the real axis creates none. Open-loop
+poles on the imaginary axis are counted with the tolerance of
+:mod:`~fahv_analysis.linear.axis_poles`. The peer suites of python-control and
+RobustAndOptimalControl.jl are ported in ``tests/linear/test_peer_*.py``.
+
 All margins assume the nominal closed loop is stable; when it is not, the margin fields
-are ``nan``, ``ok`` is False and ``reason`` says why.
+are ``nan``, ``ok`` is False and ``reason`` says why (the lists of crossings are kept).
 """
 
 from __future__ import annotations
