@@ -377,6 +377,12 @@ _HOW = {
 }
 
 
+def _wrapped_degrees(angle: float) -> float:
+    """An angle [rad] in degrees wrapped into (-180, 180]."""
+    deg = math.degrees(float(angle))
+    return deg + 360.0 if deg <= -180.0 else deg
+
+
 def classical_margins(
     loop: StateSpaceData, grid: FrequencyGrid | np.ndarray, *, stable: bool | None = None
 ) -> ClassicalMargins:
@@ -460,7 +466,11 @@ def classical_margins(
             f"response of its {ap.origin} pole(s) at the origin"
         )
     # sampled to better than the crossing tolerance (modal evaluation only where accurate)
-    Lw = frequency_response(b, w, modal_error_limit=0.1 * CROSSING_TOLERANCE)[:, 0, 0]
+    Lw = (
+        frequency_response(b, w, modal_error_limit=0.1 * CROSSING_TOLERANCE)[:, 0, 0]
+        if w.size
+        else np.zeros(0, complex)
+    )
 
     with np.errstate(divide="ignore", invalid="ignore"):
         logmag = np.log(np.abs(Lw))
@@ -474,14 +484,15 @@ def classical_margins(
         return v.imag / abs(v)
 
     gc_found = _crossings(log_gain, w, logmag, CROSSING_TOLERANCE)
-    pc_found = _crossings(im_over_abs, w, im_norm, CROSSING_TOLERANCE)
+    # a static loop (L = D, real at every frequency): its phase crossover is w = 0 and inf
+    pc_found = [] if b.n_states == 0 else _crossings(im_over_abs, w, im_norm, CROSSING_TOLERANCE)
     for c, what in [(c, "gain crossover") for c in gc_found] + [
         (c, "phase crossover") for c in pc_found
     ]:
         if c.how != "bracketed" and (what == "gain crossover" or L(c.frequency).real < 0.0):
             notes.append(f"{what} at {c.frequency:.6g} rad/s {_HOW[c.how]}")
     gc = sorted({c.frequency for c in gc_found if c.frequency > 0.0})
-    pms = [math.degrees(np.angle(-L(x))) for x in gc]
+    pms = [_wrapped_degrees(np.angle(-L(x))) for x in gc]
 
     crossings: list[tuple[float, float]] = []  # (frequency, critical gain)
     L0 = None

@@ -303,3 +303,20 @@ def test_slow_genuine_poles_are_not_integrators():
 def test_undamped_poles_are_on_the_axis():
     ap = axis_poles(_loop(control.tf([1], [1, 0, 100])))
     assert ap.imaginary_axis == 2 and ap.origin == 0 and ap.unstable == 0
+
+
+@pytest.mark.parametrize(
+    ("k", "increase", "crossovers"), [(-0.5, 2.0, (0.0, math.inf)), (0.5, math.inf, ())]
+)
+def test_static_loops(k, increase, crossovers):
+    L = StateSpaceData(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[k]]))
+    cm = classical_margins(L, np.array([0.0, 1.0]))
+    assert cm.ok and cm.gain_increase == increase and cm.phase_crossovers == crossovers
+    assert math.isinf(cm.phase_margin)
+
+
+def test_static_unit_loop_has_a_phase_margin_of_180_deg():
+    # L = 1: |L| = 1 at every frequency, a phase change of 180 deg gives L = -1
+    L = StateSpaceData(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[1.0]]))
+    cm = classical_margins(L, np.array([0.0, 1.0]))
+    assert cm.phase_margin == 180.0 and cm.delay_margin == 0.0 and cm.notes
