@@ -325,7 +325,8 @@ def linearization_crosscheck(
         Plant inputs to open; empty compares the unbroken loop with outputs
         ``z_V, S_gamma, phi, delta_e``.
     eps : float
-        Step of ``control.linearize`` (absolute).
+        Step of ``control.linearize`` (absolute); a column whose step would move a
+        switching function across zero is stepped less (module docstring).
     scheme : {"central", "forward"}
         ``"central"``: mean of ``control.linearize`` with ``+eps`` and ``-eps``;
         ``"forward"``: ``control.linearize`` as is (module docstring).
