@@ -25,6 +25,7 @@ from typing import Any
 from . import __version__
 from .io import default_out_dir, ensure_dir, to_jsonable, write_csv, write_json
 from .params import ParameterFileError, ParameterSet, load_parameters
+from .provenance import provenance
 
 
 class CommandFailed(Exception):
@@ -84,7 +85,8 @@ def cmd_trim(args: argparse.Namespace) -> int:
     params = _load(args)
     res = trim_level_flight(args.V, args.h, args.gamma, params)
     if args.json:
-        print(json.dumps(to_jsonable(res.as_dict()), indent=2))
+        doc = res.as_dict() | {"provenance": provenance(params=params)}
+        print(json.dumps(to_jsonable(doc), indent=2))
     else:
         print(
             f"trim at V = {res.V:g} ft/s, h = {res.h:g} ft, gamma = {res.gamma:g} rad "
@@ -171,6 +173,7 @@ def cmd_envelope(args: argparse.Namespace) -> int:
             (pt.residual_norm for pt in result.points if pt.ok), default=float("nan")
         ),
         "files": [str(csv_path)] + [str(f) for f in figs],
+        "provenance": provenance(params=params),
     }
     write_json(summary, out / "envelope_summary.json")
     if args.json:
@@ -528,9 +531,11 @@ def cmd_verify(args: argparse.Namespace) -> int:
         if args.design == "all"
         else [args.design]
     )
+    origin = provenance(params=params, gains=gains)
     meta_base = {
         "params": params.name,
         "params_hash": parameter_hash(params),
+        "provenance": origin,
         "gains": gains.name,
         "point": {
             "V_ftps": params.nominal.V,
@@ -541,7 +546,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     rbf = default_rbf_errors(
         params, gains, n_validation=args.rbf_samples, corridor=args.rbf_corridor
     )
-    write_json(rbf.summary(), out / "rbf_error.json")
+    write_json(rbf.summary() | {"provenance": origin}, out / "rbf_error.json")
     summary: dict[str, Any] = {
         "rbf_error": {
             k: {"delta_m": f.delta_m, "w_norm": f.w_norm, "unit": f.unit}
@@ -549,6 +554,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
         },
         "designs": {},
         "files": [str(out / "rbf_error.json")],
+        "provenance": origin,
     }
     failures = []
     for design in designs:
@@ -752,6 +758,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         "wall_time_s": result.wall_time_s,
         "runs_per_minute": result.runs_per_minute(),
         "statistics": doc["statistics"],
+        "provenance": provenance(params=params, gains=gains, scenarios=True),
     }
     worst_lines: list[str] = []
     if args.worst_case:

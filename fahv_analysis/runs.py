@@ -8,8 +8,12 @@ Layout of an output directory::
     <out>/figures/s<N>_<design>_<gains>_{tracking,attitude,inputs}.{svg,png}
     <out>/claims.{csv,json,md}
 
-A run whose ``metrics.json`` exists with the same input hash (parameters, gains, spec,
-package version) is not recomputed: an interrupted batch resumes where it stopped.
+A run whose ``metrics.json`` exists with the same input hash (parameters, gains, spec and
+the code fingerprint of :func:`fahv_analysis.provenance.code_fingerprint`) is not
+recomputed: an interrupted batch resumes where it stopped, and a change to the code
+recomputes. ``metrics.json`` carries the provenance block of
+:func:`fahv_analysis.provenance.provenance` (parameter, gain and scenario files, version,
+code fingerprint).
 """
 
 from __future__ import annotations
@@ -25,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
 from .engines.result import SimulationResult
 from .io import ensure_dir, write_csv, write_json
 from .params import ParameterSet, default_parameters, parameter_hash
 from .params.gains import GainSet, gains_to_mapping, load_gains
+from .provenance import code_fingerprint, provenance
 from .scenarios import DEFAULT_STEP, RunSpec, ScenarioRun, load_scenarios, run_scenario
 
 
@@ -52,13 +56,14 @@ def default_specs(
 
 
 def input_hash(spec: RunSpec, params: ParameterSet, gains: GainSet) -> str:
-    """Hash of everything a run depends on."""
+    """Hash of everything a run depends on: the spec, the parameter and gain values and
+    the code (:func:`~fahv_analysis.provenance.code_fingerprint`)."""
     blob = json.dumps(
         {
             "spec": asdict(spec),
             "params": parameter_hash(params),
             "gains": gains_to_mapping(gains),
-            "version": __version__,
+            "code": code_fingerprint(),
         },
         sort_keys=True,
         default=str,
@@ -109,13 +114,28 @@ def load_history(directory: str | Path) -> SimulationResult:
     )
 
 
-def write_run(run: ScenarioRun, out: Path, digest: str) -> Path:
-    """Write one run's files; ``metrics.json`` last (its presence marks completion)."""
+def write_run(
+    run: ScenarioRun, out: Path, digest: str, origin: dict[str, Any] | None = None
+) -> Path:
+    """Write one run's files; ``metrics.json`` last (its presence marks completion).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    out : Path
+        Batch directory.
+    digest : str
+        The run's :func:`input_hash`.
+    origin : dict, optional
+        The provenance block (:func:`fahv_analysis.provenance.provenance`) written with
+        the metrics.
+    """
     directory = ensure_dir(out / run.spec.label())
     write_history(run.result, directory)
     doc = {
         "spec": asdict(run.spec),
         "input_hash": digest,
+        "provenance": origin,
         "scenario": asdict(run.scenario),
         "sgn_Q": run.sgn_Q_record,
         "events": [asdict(e) for e in run.result.events[:2000]],
@@ -145,7 +165,7 @@ def _worker(spec: RunSpec, params_file: str | None, out: str) -> dict:
     gains = load_gains(spec.gains)
     digest = input_hash(spec, params, gains)
     run = run_scenario(spec, params, gains)
-    write_run(run, Path(out), digest)
+    write_run(run, Path(out), digest, provenance(params=params, gains=gains, scenarios=True))
     return json.loads((Path(out) / spec.label() / "metrics.json").read_text())
 
 

@@ -11,7 +11,9 @@ classical, delay and disk margins, poles. Every grid point gives one table row p
 Finished work is never lost. With an output directory, each finished point is appended
 (one JSON line, flushed and fsync'ed) to a part file named after the *run key*, a SHA-256
 of the parameter values, the gain values, the design, the grid, the flight-path angle,
-the analysis options and the package version. A rerun with the same inputs reads the
+the analysis options, the record format and the code fingerprint
+(:func:`fahv_analysis.provenance.code_fingerprint`: a change to the code recomputes). A
+rerun with the same inputs reads the
 part file and computes only the missing points (an interrupted run resumes; a finished
 run is reproduced from the cache without recomputation). A truncated last line (a crash
 while writing) is discarded. Tables are always assembled from the JSON records, so a
@@ -27,7 +29,8 @@ Outputs in ``out_dir``: ``margins.csv`` and ``margins.json`` (the table: one row
 and loop, columns and units in :data:`~fahv_analysis.linear.point_margins.COLUMNS`),
 ``margins_points.json`` (per point: status, closed-loop poles, removed states,
 crossovers), ``margins_summary.json`` (counts, run key, timing) and, with ``maps=True``,
-maps of every margin over (V, h) (:mod:`fahv_analysis.figures.margins`).
+maps of every margin over (V, h) (:mod:`fahv_analysis.figures.margins`). Each JSON file
+carries the provenance block of :func:`fahv_analysis.provenance.provenance`.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ from ..io import ensure_dir, to_jsonable, write_csv, write_json
 from ..params import ParameterSet, default_parameters, load_parameters
 from ..params.gains import GainSet, gains_from_mapping, gains_to_mapping, load_gains
 from ..params.loader import parameters_from_mapping, parameters_to_mapping
+from ..provenance import code_fingerprint, provenance
 from ..trim import TrimResult, envelope_grid, trim_envelope
 from .loops import LOOPS
 from .point_margins import COLUMNS, MarginOptions, PointMargins, point_margins
@@ -91,6 +95,8 @@ class MarginsRun:
         Files written.
     wall_time : float
         Seconds.
+    origin : dict
+        The provenance block (:func:`fahv_analysis.provenance.provenance`).
     """
 
     ok: bool
@@ -108,6 +114,7 @@ class MarginsRun:
     workers: int = 1
     files: dict[str, Path] = field(default_factory=dict)
     wall_time: float = 0.0
+    origin: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_points(self) -> int:
@@ -197,6 +204,7 @@ class MarginsRun:
             "ok": self.ok,
             "reason": self.reason,
             "files": {k: str(v) for k, v in self.files.items()},
+            "provenance": self.origin,
         }
 
 
@@ -306,7 +314,7 @@ def run_key(
     Returns
     -------
     str
-        Hex digest over these and the package and record-format versions.
+        Hex digest over these, the record-format version and the code fingerprint.
     """
     doc = {
         "params": parameters_to_mapping(params),
@@ -315,7 +323,7 @@ def run_key(
         "grid": list(grid),
         "gamma": float(gamma),
         "options": options.as_dict(),
-        "version": __version__,
+        "code": code_fingerprint(),
         "format": FORMAT_VERSION,
     }
     text = json.dumps(to_jsonable(doc), sort_keys=True, separators=(",", ":"))
@@ -569,6 +577,7 @@ def envelope_margins(
         computed=computed,
         reused=reused,
         workers=used_workers,
+        origin=provenance(params=prm, gains=gns),
     )
     if out is not None:
         run.files.update(_write_outputs(run, out, opt, part))
@@ -629,6 +638,7 @@ def _write_outputs(
         "key": run.key,
         "options": options.as_dict(),
         "version": __version__,
+        "provenance": run.origin,
         "sign_convention": "L = -G (negative feedback); loops broken at the plant inputs",
     }
     files["json"] = write_json(

@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
 from ..model.uncertainty import (
     CASE_SIZES,
     UNCERTAIN_KEYS,
@@ -36,6 +35,7 @@ from ..model.uncertainty import (
 from ..params import ParameterSet, default_parameters
 from ..params.gains import GainSet, gains_from_mapping, gains_to_mapping, load_gains
 from ..params.loader import parameters_from_mapping, parameters_to_mapping
+from ..provenance import code_fingerprint, provenance
 from ..scenarios import DEFAULT_STEP, load_scenarios
 
 #: column of the sample coefficient ``key`` in a row
@@ -145,9 +145,10 @@ class RunTask:
         return UncertaintySample(self.spec.size, tuple(self.directions), "explicit directions")
 
 
-def campaign_key(spec: CampaignSpec, params: ParameterSet, gains: GainSet) -> str:
-    """Hash of everything a run's row depends on except the number of runs, so that a
-    campaign can be extended (more runs) into the same directory.
+def campaign_inputs_key(spec: CampaignSpec, params: ParameterSet, gains: GainSet) -> str:
+    """Hash of the campaign's inputs (spec without the number of runs, parameter and gain
+    values), without the code: two directories of the same campaign made by different
+    code share it.
 
     Parameters
     ----------
@@ -161,14 +162,31 @@ def campaign_key(spec: CampaignSpec, params: ParameterSet, gains: GainSet) -> st
     d = asdict(spec)
     d.pop("runs")
     blob = json.dumps(
-        {
-            "spec": d,
-            "params": parameters_to_mapping(params),
-            "gains": gains_to_mapping(gains),
-            "version": __version__,
-        },
+        {"spec": d, "params": parameters_to_mapping(params), "gains": gains_to_mapping(gains)},
         sort_keys=True,
         default=str,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def campaign_key(spec: CampaignSpec, params: ParameterSet, gains: GainSet) -> str:
+    """Hash of everything a run's row depends on except the number of runs (so that a
+    campaign can be extended into the same directory): :func:`campaign_inputs_key` and
+    the code fingerprint (:func:`fahv_analysis.provenance.code_fingerprint`), so rows made
+    by other code are never resumed.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The campaign.
+    params : ParameterSet
+        Nominal vehicle parameters.
+    gains : GainSet
+        Controller gains.
+    """
+    blob = json.dumps(
+        {"inputs": campaign_inputs_key(spec, params, gains), "code": code_fingerprint()},
+        sort_keys=True,
     )
     return hashlib.sha256(blob.encode()).hexdigest()
 
@@ -323,6 +341,9 @@ class CampaignResult:
         Wall-clock time of this call.
     backend : str
         Description of the backend used.
+    stale_rows : Path or None
+        Where rows of the same campaign made by other code were moved (they were not
+        resumed), if any.
     """
 
     spec: CampaignSpec
@@ -331,6 +352,7 @@ class CampaignResult:
     computed: list[int] = field(default_factory=list)
     wall_time_s: float = 0.0
     backend: str = ""
+    stale_rows: Path | None = None
 
     @property
     def complete(self) -> bool:
@@ -361,7 +383,9 @@ def run_campaign(
     spec : CampaignSpec
     out : path
         Campaign directory. If it holds rows of the same campaign (same key), only the
-        missing runs are computed; a directory of a different campaign is refused.
+        missing runs are computed; rows of the same campaign made by other code (another
+        code fingerprint) are moved aside and recomputed; a directory of a different
+        campaign is refused.
     params : ParameterSet, optional
         Nominal vehicle parameters (default: the shipped set).
     gains : GainSet, optional
@@ -384,7 +408,13 @@ def run_campaign(
     gains = load_gains(spec.gains) if gains is None else gains
     backend = SerialBackend() if backend is None else backend
     key = campaign_key(spec, params, gains)
-    store = CampaignStore.open(out, spec, key)
+    store = CampaignStore.open(
+        out,
+        spec,
+        key,
+        inputs_key=campaign_inputs_key(spec, params, gains),
+        origin=provenance(params=params, gains=gains, scenarios=True),
+    )
     found = store.rows()
     if retry_errors:
         found = {k: r for k, r in found.items() if r.get("status") != "error"}
@@ -412,4 +442,6 @@ def run_campaign(
         rows = [found[k] for k in sorted(found)]
         store.write_tables(rows)
         store.record_timing(len(computed), wall, backend.describe())
-    return CampaignResult(spec, store.directory, rows, computed, wall, backend.describe())
+    return CampaignResult(
+        spec, store.directory, rows, computed, wall, backend.describe(), store.stale_rows
+    )

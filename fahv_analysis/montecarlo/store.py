@@ -2,14 +2,18 @@
 
 Layout of a campaign directory::
 
-    campaign.json   the spec and its key (hash of everything a row depends on)
+    campaign.json   the spec, its key (hash of everything a row depends on, the code
+                    included), its inputs key (the same without the code) and the
+                    provenance block (:func:`fahv_analysis.provenance.provenance`)
     runs.jsonl      one JSON row per finished run, appended (and fsynced) as runs finish
     runs.csv        the table, sorted by run, without the timing columns (rewritten at the
                     end of every call; identical for a seed whatever the backend)
     timing.jsonl    one line per call: runs computed, wall time, backend
 
 A run is finished when its row is in ``runs.jsonl``; a row cut short by a kill (the last
-line) is ignored and the run computed again.
+line) is ignored and the run computed again. When the directory holds the same campaign
+made by other code (same inputs key, another key), its rows are not resumed: they are moved
+to ``runs.stale-<old key prefix>.jsonl`` and every run is computed again.
 """
 
 from __future__ import annotations
@@ -35,23 +39,56 @@ class CampaignStore:
         self.directory = directory
         self.key = key
         self.rows_file = directory / "runs.jsonl"
+        #: where rows of the same campaign made by other code were moved (None: none)
+        self.stale_rows: Path | None = None
 
     @classmethod
-    def open(cls, out: str | Path, spec: CampaignSpec, key: str) -> CampaignStore:
+    def open(
+        cls,
+        out: str | Path,
+        spec: CampaignSpec,
+        key: str,
+        *,
+        inputs_key: str | None = None,
+        origin: dict[str, Any] | None = None,
+    ) -> CampaignStore:
         """Open (or create) a campaign directory for ``spec``.
+
+        Parameters
+        ----------
+        out : str or Path
+            The campaign directory.
+        spec : CampaignSpec
+        key : str
+            :func:`~fahv_analysis.montecarlo.campaign.campaign_key` (code included).
+        inputs_key : str, optional
+            :func:`~fahv_analysis.montecarlo.campaign.campaign_inputs_key`: a directory
+            with this inputs key but another key holds rows of other code, which are
+            moved aside and recomputed.
+        origin : dict, optional
+            Provenance block written to ``campaign.json``.
 
         Raises
         ------
         ValueError
-            When the directory holds a different campaign (another key), naming the file.
+            When the directory holds a different campaign (other inputs), naming the file.
         """
         directory = ensure_dir(out)
         header = directory / "campaign.json"
+        stale = None
         if header.is_file():
             try:
                 doc = json.loads(header.read_text())
             except (OSError, json.JSONDecodeError) as exc:
                 raise ValueError(f"{header}: unreadable campaign header ({exc})") from exc
+            same_inputs = inputs_key is not None and doc.get("inputs_key") == inputs_key
+            if doc.get("key") != key and same_inputs:
+                # the same campaign made by other code: never resume its rows
+                old = directory / "runs.jsonl"
+                if old.is_file():
+                    stale = directory / f"runs.stale-{str(doc.get('key'))[:12]}.jsonl"
+                    os.replace(old, stale)
+                doc = {"key": key, "spec": {"runs": 0}}
             if doc.get("key") != key:
                 raise ValueError(
                     f"{header}: this directory holds a different campaign (scenario "
@@ -63,8 +100,18 @@ class CampaignStore:
             runs = max(int(doc.get("spec", {}).get("runs", 0)), spec.runs)
         else:
             runs = spec.runs
-        write_json({"key": key, "spec": {**asdict(spec), "runs": runs}}, header)
-        return cls(directory, key)
+        write_json(
+            {
+                "key": key,
+                "inputs_key": inputs_key,
+                "spec": {**asdict(spec), "runs": runs},
+                "provenance": origin,
+            },
+            header,
+        )
+        store = cls(directory, key)
+        store.stale_rows = stale
+        return store
 
     def rows(self) -> dict[int, dict[str, Any]]:
         """Finished rows by run index (a later row of the same run replaces an earlier)."""

@@ -2,14 +2,14 @@
 
 A stage is a function that writes its results into a directory and returns a summary
 (JSON-able). :func:`run_stage` runs it in ``<cache>/<name>-<hash>/`` where the hash covers
-the stage's inputs and the package version; ``stage.json`` is written last and marks the
+the stage's inputs, the package version and the code fingerprint
+(:func:`fahv_analysis.provenance.code_fingerprint`); ``stage.json`` is written last and marks the
 stage complete, so a second report with nothing changed reuses it, and an interrupted
 stage is re-entered in the same directory (the scenario stage resumes its batch there).
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import time
@@ -20,6 +20,7 @@ from typing import Any
 
 from .. import __version__
 from ..io import ensure_dir, to_jsonable, write_json
+from ..provenance import code_fingerprint
 
 
 @dataclass
@@ -32,20 +33,6 @@ class StageResult:
     reused: bool
     wall_time_s: float
     input_hash: str
-
-
-@functools.cache
-def code_fingerprint() -> str:
-    """SHA-256 over the source and data files of ``fahv_analysis`` and ``verification``: a
-    cached stage is reused only by the code that made it."""
-    h = hashlib.sha256()
-    root = Path(__file__).resolve().parents[2]
-    for pkg in ("fahv_analysis", "verification"):
-        for path in sorted((root / pkg).rglob("*")):
-            if path.suffix in (".py", ".toml", ".j2") and "__pycache__" not in path.parts:
-                h.update(str(path.relative_to(root)).encode())
-                h.update(path.read_bytes())
-    return h.hexdigest()
 
 
 def stage_hash(name: str, inputs: dict[str, Any]) -> str:
@@ -111,3 +98,6 @@ def run_stage(
         marker,
     )
     return StageResult(name, directory, to_jsonable(summary), False, wall, digest)
+
+
+__all__ = ["StageResult", "code_fingerprint", "run_stage", "stage_hash"]

@@ -126,3 +126,24 @@ def test_grid_cli_writes_certificates_and_the_region_map(tmp_path, capsys):
     for f in gdir.glob("*.json"):
         if f.name != "grid_summary.json":
             assert main(["verify", "--recheck", str(f)]) == 0
+
+
+def test_outputs_record_provenance(verify_run):
+    """rbf_error.json, verify_summary.json and every certificate name the parameter and
+    gain files (path, SHA-256) and the code fingerprint (issue 12, section 5)."""
+    from fahv_analysis.provenance import code_fingerprint
+
+    _, summary, out = verify_run
+    docs = {
+        "summary": summary["provenance"],
+        "rbf_error.json": json.loads((out / "rbf_error.json").read_text())["provenance"],
+        "verify_summary.json": json.loads((out / "verify_summary.json").read_text())["provenance"],
+        "certificate": json.loads((out / "lyapunov_constrained_nominal.json").read_text())[
+            "metadata"
+        ]["provenance"],
+    }
+    for name, block in docs.items():
+        assert block["code_fingerprint"] == code_fingerprint(), name
+        assert block["parameters"]["source"] == "shipped default parker2007-representative"
+        assert len(block["parameters"]["sha256"]) == 64
+        assert block["gains"]["paper"]["source"] == "shipped paper", name
