@@ -2,15 +2,38 @@
 
 Profiles: ``ci`` (default; bounded examples, no deadline) and ``thorough`` (many more
 examples). Select with ``HYPOTHESIS_PROFILE=thorough pytest``.
+
+``FAHV_TEST_INSTALLED=1`` (set by ``.ci/run``) says the suite must run against the
+installed package: the session stops at once if ``fahv_analysis`` or ``verification`` is
+imported from anywhere but site-packages (tests/test_packaging.py checks it again).
 """
 
 from __future__ import annotations
 
 import os
+import sysconfig
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
+
+
+def pytest_configure(config):
+    if os.environ.get("FAHV_TEST_INSTALLED") != "1":
+        return
+    import fahv_analysis
+    import verification
+
+    site = [Path(sysconfig.get_paths()[k]).resolve() for k in ("purelib", "platlib")]
+    for mod in (fahv_analysis, verification):
+        where = Path(mod.__file__).resolve()
+        if not any(where.is_relative_to(s) for s in site):
+            raise pytest.UsageError(
+                f"FAHV_TEST_INSTALLED=1 but {mod.__name__} is imported from {where.parent}, "
+                f"not from site-packages ({site[0]}): run pytest from outside the checkout"
+            )
+
 
 settings.register_profile(
     "ci",

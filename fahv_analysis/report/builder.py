@@ -26,6 +26,7 @@ from .. import __version__
 from ..io import ensure_dir, write_csv, write_json
 from ..params import load_parameters, parameter_hash, provenance_table
 from ..params.gains import GAIN_SECTIONS, gains_to_mapping, load_gains
+from ..provenance import provenance
 from .montecarlo_section import section_montecarlo, stage_montecarlo
 from .montecarlo_section import summary_bullet as mc_summary_bullet
 from .stages import StageResult, run_stage
@@ -348,6 +349,28 @@ def errata_entries() -> list[dict[str, str]]:
     return tomllib.loads(path.read_text())["erratum"]
 
 
+def _git_revision() -> tuple[str, str]:
+    """``(HEAD, git status --porcelain)`` of the checkout the imported package is in; empty
+    strings when it is not in one (an installed package: a virtual environment inside
+    some other repository must not lend that repository's revision)."""
+    from ..provenance import package_directory
+
+    pkg = package_directory("fahv_analysis")
+
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", *args], capture_output=True, text=True, cwd=pkg, check=False
+        ).stdout.strip()
+
+    try:
+        top = git("rev-parse", "--show-toplevel")
+        if not top or (Path(top) / "fahv_analysis").resolve() != pkg:
+            return "", ""
+        return git("rev-parse", "HEAD"), git("status", "--porcelain")
+    except OSError:
+        return "", ""
+
+
 def manifest(
     params_file: str | None,
     gain_sets: list[str],
@@ -378,26 +401,11 @@ def manifest(
             deps[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             deps[name] = "not installed"
-    try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).resolve().parent,
-            check=False,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).resolve().parent,
-            check=False,
-        ).stdout.strip()
-    except OSError:
-        rev, dirty = "", ""
+    rev, dirty = _git_revision()
     pfile = Path(params.source_file) if params.source_file else None
     return {
         "package": {"fahv-analysis": __version__},
+        "provenance": provenance(params=params, gains=gain_sets, scenarios=True),
         "dependencies": deps,
         "python": platform.python_version(),
         "platform": platform.platform(),
@@ -472,6 +480,101 @@ class _Assets:
         return f"tables/{name}.csv"
 
 
+#: package data the report opens: (package, file relative to it)
+REQUIRED_DATA = (
+    ("fahv_analysis.report", "errata.toml"),
+    ("fahv_analysis.report", "templates/report.html.j2"),
+    ("fahv_analysis.report", "templates/report.md.j2"),
+    ("fahv_analysis.params", "scenarios.toml"),
+    ("fahv_analysis.params", "gains/paper.toml"),
+    ("fahv_analysis.params", "gains/retuned.toml"),
+)
+#: Python packages the stages import (import name, distribution)
+REQUIRED_MODULES = (
+    ("jinja2", "jinja2"),
+    ("matplotlib", "matplotlib"),
+    ("control", "control"),
+    ("slycot", "slycot"),
+    ("cvxpy", "cvxpy"),
+    ("clarabel", "clarabel"),
+    ("tqdm", "tqdm"),
+)
+
+
+class ReportInputError(RuntimeError):
+    """An input a report stage needs is missing (found before any stage runs)."""
+
+
+def check_report_inputs(params_file: str | None, gain_sets: list[str]) -> list[str]:
+    """Check, before any stage runs, that everything the stages open is there.
+
+    Package data (:data:`REQUIRED_DATA`: templates, ``errata.toml``, the shipped scenario
+    and gain files), the parameter file and every gain file (loaded and validated), the
+    scenario definitions and the Python packages the stages import
+    (:data:`REQUIRED_MODULES`). Graphviz ``dot`` is optional: without it the diagram is
+    written as DOT and TikZ but not rendered, and the returned note says so (the report's
+    diagram section says it too).
+
+    Parameters
+    ----------
+    params_file : str or None
+        Vehicle parameter file (None: the shipped set).
+    gain_sets : list of str
+        Gain-set names or files.
+
+    Returns
+    -------
+    list of str
+        Notes on optional inputs that are missing (the report degrades, with the reason).
+
+    Raises
+    ------
+    ReportInputError
+        Every missing package input and unimportable package, in one line.
+    ParameterFileError
+        When the parameter file, a gain file or the scenario file cannot be used (its
+        message names the file and the key).
+    """
+    import importlib.util
+
+    from ..scenarios import load_scenarios
+
+    missing = []
+    for package, name in REQUIRED_DATA:
+        try:
+            ok = resources.files(package).joinpath(name).is_file()
+        except (ModuleNotFoundError, TypeError):
+            ok = False
+        if not ok:
+            missing.append(f"package data {package.replace('.', '/')}/{name}")
+    if not missing:
+        try:
+            if not errata_entries():
+                missing.append("errata: fahv_analysis/report/errata.toml lists no erratum")
+        except (tomllib.TOMLDecodeError, KeyError) as exc:
+            missing.append(f"errata: fahv_analysis/report/errata.toml unusable ({exc})")
+    for module, dist in REQUIRED_MODULES:
+        if importlib.util.find_spec(module) is None:
+            missing.append(f"Python package {dist} (not importable)")
+    if missing:
+        raise ReportInputError(
+            "cannot start the report, missing: "
+            + "; ".join(missing)
+            + " (an incomplete installation: reinstall fahv-analysis)"
+        )
+    load_parameters(params_file)
+    for g in gain_sets:
+        load_gains(g)
+    load_scenarios()
+    notes = []
+    if shutil.which("dot") is None:
+        notes.append(
+            "Graphviz 'dot' not found: the interconnect diagram is written as DOT and TikZ "
+            "but not rendered (Debian: apt-get install graphviz)"
+        )
+    return notes
+
+
 def build_report(
     out: Path | None = None,
     *,
@@ -498,13 +601,23 @@ def build_report(
         Parallel processes for the scenario and margin stages.
     cache_root : Path, optional
         Stage cache (default ``reports/out/cache``).
-    """
-    from jinja2 import Environment, FileSystemLoader, select_autoescape
-    from tqdm import tqdm
 
+    Raises
+    ------
+    ReportInputError, ParameterFileError
+        Before any stage runs or anything is written, when an input is missing
+        (:func:`check_report_inputs`).
+    """
     t_start = time.perf_counter()
     settings = dict(QUICK if quick else FULL)
     gain_sets = ["paper", "retuned"] if gain_sets is None else list(gain_sets)
+    notes = check_report_inputs(params_file, gain_sets)
+    from jinja2 import Environment, FileSystemLoader, select_autoescape
+    from tqdm import tqdm
+
+    if progress:
+        for note in notes:
+            tqdm.write(f"report: note: {note}")
     stamp = time.strftime("%Y%m%d-%H%M%S")
     run_dir = ensure_dir(out if out is not None else Path("reports") / "out" / f"report-{stamp}")
     cache_root = ensure_dir(
@@ -635,6 +748,7 @@ def build_report(
     man = manifest(
         params_file, gain_sets, stages, {**settings, "quick": quick, "workers": workers}, wall
     )
+    man["notes"] = notes
     write_json(man, run_dir / "manifest.json")
     summary = section_summary(s_scen, s_err, s_marg, s_ver, s_env, gain_sets)
     summary.bullets.extend(mc_summary_bullet(s_mc, g) for g in gain_sets)
@@ -924,10 +1038,13 @@ def section_manifest(man: dict[str, Any]) -> Section:
         + (" (uncommitted changes)" if man["git_dirty"] else ""),
         f"parameter set {man['parameter_set']}, file {man['parameter_file']}, sha256 "
         f"{man['parameter_file_sha256']}",
+        f"code fingerprint {man['provenance']['code_fingerprint']} (the files of "
+        f"{man['provenance']['code_location']} and verification)",
         "gain sets: " + ", ".join(f"{k} sha256 {v[:16]}" for k, v in man["gain_sets"].items()),
         f"seeds: {man['seeds']}",
         f"settings: {man['settings']}",
         f"total wall time {man['wall_time_s']:.1f} s",
+        *(f"note: {n}" for n in man.get("notes", [])),
     ]
     s.tables.append(
         _table(
@@ -1153,7 +1270,8 @@ def stage_verification(
             rbf = default_rbf_errors(
                 params, gains, n_validation=50_000 if grid[0] <= 5 else 200_000
             )
-            write_json(rbf.summary(), gdir / "rbf_error.json")
+            origin = provenance(params=params, gains=gains, scenarios=True)
+            write_json(rbf.summary() | {"provenance": origin}, gdir / "rbf_error.json")
             sin = _scenario_inputs(scenarios_dir, g)
             entry: dict[str, Any] = {
                 "scenario_inputs": sin,
@@ -1174,7 +1292,13 @@ def stage_verification(
                     c_Q=sin.get("c_Q"),
                     peaks=sin.get("peaks"),
                 )
-                meta = {"params": params.name, "gains": g, "design": design, "point": "nominal"}
+                meta = {
+                    "params": params.name,
+                    "gains": g,
+                    "design": design,
+                    "point": "nominal",
+                    "provenance": origin,
+                }
                 files = []
                 if nv.lyapunov is not None and nv.lyapunov.ok:
                     files.append(

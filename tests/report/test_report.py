@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 from html.parser import HTMLParser
+from pathlib import Path
 
 import pytest
 
@@ -51,16 +52,30 @@ class _Collect(HTMLParser):
             self.cells.append(data.strip())
 
 
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory):
-    root = tmp_path_factory.mktemp("report")
-    cache = root / "cache"
-    first = build_report(root / "run1", quick=True, cache_root=cache, progress=False, workers=2)
-    return root, cache, first
+def test_quick_report_through_the_installed_fahv(quick_report):
+    """The README's main job from the installed package: ``fahv report --quick`` through
+    the console script, in a temporary directory, exits 0 and writes the report (the
+    fixture fails with the script's stderr otherwise), made by the code under test."""
+    import fahv_analysis
+
+    if quick_report.script is None:
+        pytest.skip(
+            "no `fahv` console script installed (pip install . installs it): the report "
+            "tests ran on a report built in this process"
+        )
+    run = quick_report.run
+    assert (run / "index.html").stat().st_size > 0
+    assert (run / "report.md").stat().st_size > 0
+    man = json.loads((run / "manifest.json").read_text())
+    # the script ran the package this suite tests (the same files, so the same code)
+    assert man["provenance"]["code_location"] == str(Path(fahv_analysis.__file__).resolve().parent)
+    from fahv_analysis.provenance import code_fingerprint
+
+    assert man["provenance"]["code_fingerprint"] == code_fingerprint()
 
 
 def test_quick_report_structure(quick_report):
-    _, _, run = quick_report
+    run = quick_report.run
     html = (run / "index.html").read_text()
     md = (run / "report.md").read_text()
     p = _Collect()
@@ -95,7 +110,7 @@ def test_quick_report_structure(quick_report):
 
 
 def test_claims_table_has_one_row_per_claim(quick_report):
-    _, _, run = quick_report
+    run = quick_report.run
     rows = (run / "tables" / "claims.csv").read_text().splitlines()[1:]
     claims = sorted({r.split(",")[0] for r in rows})
     assert claims == sorted(c for c, _, _ in CLAIMS)
@@ -106,7 +121,7 @@ def test_claims_table_has_one_row_per_claim(quick_report):
 def test_montecarlo_section_matches_its_runs(quick_report):
     import csv
 
-    _, _, run = quick_report
+    run = quick_report.run
     md = (run / "report.md").read_text()
     part = md[md.index("Monte Carlo robustness") : md.index("Errata of the paper")]
     for g in ("paper", "retuned"):
@@ -120,15 +135,27 @@ def test_montecarlo_section_matches_its_runs(quick_report):
 
 
 def test_manifest(quick_report):
-    _, _, run = quick_report
+    run = quick_report.run
     man = json.loads((run / "manifest.json").read_text())
     assert man["parameter_values_sha256"] and man["gain_sets"].keys() == {"paper", "retuned"}
+    prov = man["provenance"]
+    assert prov["parameters"]["source"] == "shipped default parker2007-representative"
+    assert prov["parameters"]["sha256"] == man["parameter_file_sha256"]
+    assert {g: r["source"] for g, r in prov["gains"].items()} == {
+        "paper": "shipped paper",
+        "retuned": "shipped retuned",
+    }
+    assert prov["scenarios"]["source"] == "shipped scenarios"
+    assert len(prov["code_fingerprint"]) == 64
     assert {s["name"] for s in man["stages"]} >= {"scenarios", "margins", "verification"}
     assert man["dependencies"]["control"] != "not installed"
 
 
 def test_second_run_reuses_the_cache(quick_report):
-    root, cache, _ = quick_report
+    """A second report (in this process) with nothing changed reuses every stage that the
+    first one (possibly through the console script) computed: the stage keys are the same
+    in both (same inputs, same code fingerprint)."""
+    root, cache = quick_report.root, quick_report.cache
     second = build_report(root / "run2", quick=True, cache_root=cache, progress=False)
     man = json.loads((second / "manifest.json").read_text())
     assert all(s["reused"] for s in man["stages"])
