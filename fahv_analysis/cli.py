@@ -6,9 +6,33 @@ Conventions shared by every sub-command:
   shipped ``parker2007-representative``.
 - ``--out DIR``: where results are written; default ``reports/out/<command>``.
 - ``--json``: print the result as JSON instead of text (commands that print results).
-- Exit code 0 on success; on failure a one-line reason on stderr and a non-zero code
-  (1: the analysis ran but its answer is negative, e.g. a point does not trim;
-  2: bad input or an error).
+- Numbers: option values may be negative (``--h -1e6`` as well as ``--h=-1e6``); every
+  number is checked (finite, sign, upper bounds on sizes with the reason) when the
+  command line is parsed.
+
+Exit codes (the same rule for every command):
+
+- **0**: success; the analysis gives an answer (points that do not trim, runs that
+  depart, margins that are small are results, with their reasons, as long as the
+  analysis as a whole has an answer).
+- **1**: the input is valid, the analysis ran, and its answer is "no": the point does not
+  trim (``trim``; the nominal Table-2 point in ``simulate``, ``errata``, ``verify``,
+  ``montecarlo``), no grid point trims (``envelope``) or can be analysed (``margins``), a
+  certificate is not obtained or does not hold (``verify``), no run of a campaign
+  produced metrics (``montecarlo``). One line on stderr with the reason.
+- **2**: bad input: an option, a file (parameter, gain, certificate file) or a key of a
+  file is wrong. One line on stderr that names the option, file or key and the value;
+  nothing is computed and nothing is written (``--out`` is not even created), because
+  every argument of the command is checked first. ``--help`` prints the full usage.
+- **3**: an internal error (a bug: the traceback is printed, then one line saying so) or
+  a system error while running (an ``OSError`` such as a full disk: one line naming the
+  file). The traceback goes to stderr rather than to a file: nothing is written where
+  the user did not ask, and the user has it at hand for a bug report.
+- 130: interrupted (Ctrl-C); finished results are kept.
+
+Bad input is signalled by :class:`fahv_analysis.errors.BadInput` (``ParameterFileError``
+is one), a negative answer by :class:`fahv_analysis.errors.AnalysisFailed`
+(:class:`CommandFailed` here); any other exception is an internal error, not bad input.
 
 Units: ft, slug, s, lbf, rad (SPEC 2).
 """
@@ -17,25 +41,281 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import re
+import shutil
 import sys
-from collections.abc import Sequence
+import traceback
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .errors import AnalysisFailed, BadInput, NotTrimmable, short_value
 from .io import default_out_dir, ensure_dir, to_jsonable, write_csv, write_json
-from .params import ParameterFileError, ParameterSet, load_parameters
+from .params import ParameterSet, load_parameters
 
 
-class CommandFailed(Exception):
+class CommandFailed(AnalysisFailed):
     """The command ran but its result is a failure (exit code 1)."""
+
+
+#: exit codes (module docstring)
+EXIT_OK, EXIT_NO, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+#: a negative number given as an option value: -1e6, -.5, -3, -inf, -nan
+_NEGATIVE_NUMBER = re.compile(
+    r"^-(?:\d[\d_]*(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?$|^-(?:inf|infinity|nan)$", re.IGNORECASE
+)
+
+#: the most grid points per command (the reason is part of the error)
+MAX_GRID_POINTS = {
+    "envelope": (100_000, "every point is trimmed by a batched Newton iteration held in memory"),
+    "margins": (40_000, "about 45 ms per trimmable point: hours for a larger grid"),
+    "verify": (2_500, "every point solves Lyapunov semidefinite programs (cvxpy)"),
+}
+#: the most worker processes (one process each)
+MAX_WORKERS = 256
+#: the most RBF validation samples x centres of the largest network in fahv verify
+MAX_RBF_BASIS_VALUES = 200_000_000
+#: the most evaluations of a worst-case search (and samples before it)
+MAX_EVALS = 10_000
+_EVALS_REASON = "each evaluation is a simulation or a margin analysis"
+#: names of --peaks
+PEAK_NAMES = ("z_V", "z_h", "S_gamma")
+
+
+class _Parser(argparse.ArgumentParser):
+    """``argparse`` with one-line errors and negative numbers as option values.
+
+    An error prints ``fahv trim: error: argument --V: ... (see 'fahv trim --help')`` and
+    exits with code 2 (instead of the usage block); ``--help`` is unchanged.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # argparse treats "-1e6" as an option (its own pattern knows only -1 and -1.5)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        message = " ".join(message.split())
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+# ---------------------------------------------------------------------------------------
+# option types: every value is checked when the command line is parsed
+# ---------------------------------------------------------------------------------------
+
+
+def _parse_float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def _number_type(
+    condition: str = "finite",
+    unit: str = "",
+    *,
+    upper: float | None = None,
+) -> Callable[[str], float]:
+    """An argparse type: a finite float, ``condition`` one of ``finite``, ``positive``
+    (> 0), ``nonnegative`` (>= 0) or ``angle`` (|x| < pi/2); ``upper`` an inclusive bound."""
+    checks = {
+        "finite": (lambda v: True, "a finite number"),
+        "positive": (lambda v: v > 0, "a finite number > 0"),
+        "nonnegative": (lambda v: v >= 0, "a finite number >= 0"),
+        "angle": (lambda v: abs(v) < math.pi / 2, "a finite angle with |x| < pi/2"),
+    }
+    test, what = checks[condition]
+    suffix = f" [{unit}]" if unit else ""
+
+    def parse(text: str) -> float:
+        value = _parse_float(text)
+        if not math.isfinite(value) or not test(value):
+            raise argparse.ArgumentTypeError(f"expected {what}{suffix}, got {text!r}")
+        if upper is not None and value > upper:
+            raise argparse.ArgumentTypeError(f"{text!r} is too large: at most {upper:g}{suffix}")
+        return value
+
+    parse.__name__ = condition
+    return parse
+
+
+def _int_type(lower: int, upper: int | None = None, reason: str = "") -> Callable[[str], int]:
+    """An argparse type: a whole number in ``[lower, upper]``; ``reason`` explains ``upper``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < lower:
+            raise argparse.ArgumentTypeError(f"expected a whole number >= {lower}, got {text!r}")
+        if upper is not None and value > upper:
+            why = f" ({reason})" if reason else ""
+            raise argparse.ArgumentTypeError(f"{text} is too large: at most {upper}{why}")
+        return value
+
+    parse.__name__ = "int"
+    return parse
+
+
+_workers_type = _int_type(1, MAX_WORKERS, "one process each")
+
+
+def _grid_type(command: str) -> Callable[[str], tuple[int, int]]:
+    """An argparse type: ``NVxNH`` with at least 2 x 2 and at most
+    :data:`MAX_GRID_POINTS` points."""
+    most, reason = MAX_GRID_POINTS[command]
+
+    def parse(text: str) -> tuple[int, int]:
+        return _grid(text, most, reason)
+
+    parse.__name__ = "grid"
+    return parse
+
+
+def _grid(text: str, most: int = 10**6, reason: str = "") -> tuple[int, int]:
+    try:
+        a, b = text.lower().split("x")
+        nV, nh = int(a), int(b)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"grid must look like 40x40 (V points x h points), got {text!r}"
+        ) from None
+    if nV < 2 or nh < 2:
+        raise argparse.ArgumentTypeError(f"grid needs at least 2x2 points, got {text!r}")
+    if nV * nh > most:
+        why = f" ({reason})" if reason else ""
+        raise argparse.ArgumentTypeError(
+            f"grid {text!r} has {nV * nh} points, too many: at most {most}{why}"
+        )
+    return nV, nh
+
+
+def _input_file(text: str) -> Path:
+    """An argparse type: an existing, readable regular file."""
+    path = Path(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"no such file: {text!r}")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a directory, not a file")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a regular file")
+    if not os.access(path, os.R_OK):
+        raise argparse.ArgumentTypeError(f"{text!r} is not readable (permission denied)")
+    return path
+
+
+def _gains_type(*names: str) -> Callable[[str], str]:
+    """An argparse type: one of ``names`` (shipped sets, ``both``) or an existing file."""
+
+    def parse(text: str) -> str:
+        if text in names:
+            return text
+        try:
+            _input_file(text)
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentTypeError(
+                f"expected {', '.join(names)} or a gain file (TOML), got {text!r}: {exc}"
+            ) from None
+        return text
+
+    parse.__name__ = "gains"
+    return parse
+
+
+def _output_dir(text: str) -> Path:
+    """An argparse type: a directory that exists or can be created (nothing is created)."""
+    check_output_dir(Path(text), "")
+    return Path(text)
+
+
+def check_output_dir(path: Path, option: str = "--out") -> None:
+    """Check that ``path`` is a writable directory or can be created, without creating it.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Without ``option`` (from an argparse type).
+    BadInput
+        With ``option`` (its name starts the message).
+    """
+
+    def fail(msg: str) -> None:
+        if option:
+            raise BadInput(f"{option} {str(path)!r}: {msg}")
+        raise argparse.ArgumentTypeError(f"{str(path)!r}: {msg}")
+
+    if path.exists() and not path.is_dir():
+        fail("is a file, not a directory")
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        fail(f"cannot be created: {str(probe)!r} is a file")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        fail(f"cannot be written: no permission in {str(probe)!r}")
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+    return vals
+
+
+def _eta_bounds(text: str) -> list[float]:
+    """``E1,E2,E3`` or ``E1,E2,E3,D1,D2,D3``: finite numbers >= 0."""
+    vals = _float_list(text)
+    if len(vals) not in (3, 6):
+        raise argparse.ArgumentTypeError(
+            f"expected 3 bounds of |eta_i - eta_i*| or 6 (and |eta_i'|), got {len(vals)} in "
+            f"{text!r}"
+        )
+    if not all(math.isfinite(v) and v >= 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"bounds must be finite and >= 0, got {text!r}")
+    return vals
+
+
+def _peaks(text: str) -> dict[str, float]:
+    """``z_V=..,z_h=..,S_gamma=..``: known names, finite numbers >= 0, each once."""
+    out: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        name = name.strip()
+        if not sep:
+            raise argparse.ArgumentTypeError(f"peaks look like z_V=1.2,z_h=40, got {text!r}")
+        if name not in PEAK_NAMES:
+            raise argparse.ArgumentTypeError(
+                f"unknown peak {name!r} in {text!r}; expected names {', '.join(PEAK_NAMES)}"
+            )
+        if name in out:
+            raise argparse.ArgumentTypeError(f"peak {name!r} given twice in {text!r}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"peak {name!r}: {value!r} is not a number") from None
+        if not (math.isfinite(out[name]) and out[name] >= 0):
+            raise argparse.ArgumentTypeError(
+                f"peak {name!r}: expected a finite number >= 0, got {value!r}"
+            )
+    return out
 
 
 def _common(parser: argparse.ArgumentParser, *, out: bool = True, json_flag: bool = False) -> None:
     parser.add_argument(
         "--params",
         metavar="FILE",
-        type=Path,
+        type=_input_file,
         default=None,
         help="parameter set (TOML with per-value provenance); default: the shipped "
         "parker2007-representative set",
@@ -44,33 +324,49 @@ def _common(parser: argparse.ArgumentParser, *, out: bool = True, json_flag: boo
         parser.add_argument(
             "--out",
             metavar="DIR",
-            type=Path,
+            type=_output_dir,
             default=None,
-            help="output directory (default: reports/out/<command>)",
+            help="output directory, created if needed after every argument is checked "
+            "(default: reports/out/<command>)",
         )
     if json_flag:
         parser.add_argument("--json", action="store_true", help="print the result as JSON")
-
-
-def _grid(text: str) -> tuple[int, int]:
-    try:
-        a, b = text.lower().split("x")
-        nV, nh = int(a), int(b)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(
-            f"grid must look like 40x40 (V x h), got {text!r}"
-        ) from exc
-    if nV < 2 or nh < 2:
-        raise argparse.ArgumentTypeError(f"grid needs at least 2x2 points, got {text!r}")
-    return nV, nh
 
 
 def _load(args: argparse.Namespace) -> ParameterSet:
     return load_parameters(args.params)
 
 
+def _out_path(args: argparse.Namespace, command: str) -> Path:
+    """The output directory of a command (``--out`` or the default), checked, not created."""
+    if args.out is not None:
+        return args.out
+    path = default_out_dir(command)
+    check_output_dir(path, "the default output directory (give --out DIR)")
+    return path
+
+
 def _out(args: argparse.Namespace, command: str) -> Path:
-    return ensure_dir(args.out if args.out is not None else default_out_dir(command))
+    """Create the output directory: call only after every argument has been checked."""
+    path = _out_path(args, command)
+    try:
+        return ensure_dir(path)
+    except OSError as exc:
+        raise BadInput(f"--out {str(path)!r}: cannot be created: {exc.strerror or exc}") from None
+
+
+def _check_nominal_trim(params: ParameterSet) -> None:
+    """Raise :class:`NotTrimmable` (exit 1) when the Table-2 point does not trim: the runs
+    of ``simulate``, ``errata`` and ``montecarlo`` all start from it."""
+    from .trim import trim_level_flight
+
+    nom = params.nominal
+    res = trim_level_flight(nom.V, nom.h, nom.gamma, params)
+    if not res.ok:
+        raise NotTrimmable(
+            f"the nominal Table-2 trim of {params.source_file or params.name} (V = {nom.V:g} "
+            f"ft/s, h = {nom.h:g} ft) failed: {res.reason}"
+        )
 
 
 # ---------------------------------------------------------------------------------------
@@ -180,6 +476,9 @@ def cmd_envelope(args: argparse.Namespace) -> int:
         for k, v in summary["by_violation"].items():
             print(f"  {k:16s} {v}")
         print("wrote " + ", ".join(summary["files"]))
+    if n_ok == 0:
+        counts = ", ".join(f"{k} {v}" for k, v in summary["by_violation"].items())
+        raise CommandFailed(f"no point of the {nV} x {nh} grid is trimmable ({counts})")
     return 0
 
 
@@ -206,7 +505,14 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     from .closed_loop import build_closed_loop
 
     params = _load(args)
-    cl = build_closed_loop(args.design, params, _gains(args), reference=args.reference)
+    gains = _gains(args)
+    if args.format in ("svg", "all") and shutil.which("dot") is None:
+        raise BadInput(
+            f"--format {args.format} needs Graphviz 'dot', which is not on PATH (Debian: "
+            "apt-get install graphviz); --format dot and --format tikz work without it"
+        )
+    _out_path(args, "diagram")
+    cl = build_closed_loop(args.design, params, gains, reference=args.reference)
     out = _out(args, "diagram")
     stem = out / f"closed_loop_{args.design}_{args.reference}"
     formats = ["dot", "svg", "tikz"] if args.format == "all" else [args.format]
@@ -249,6 +555,40 @@ def _gain_list(text: str) -> list[str]:
     return ["paper", "retuned"] if text == "both" else [text]
 
 
+def _check_gain_sets(names: Sequence[str]) -> None:
+    """Load every gain set once (a gain file is checked before anything runs)."""
+    from .params.gains import load_gains
+
+    for name in names:
+        load_gains(name)
+
+
+#: RunSpec / CampaignSpec field -> the option that sets it (for messages)
+_SPEC_OPTIONS = {
+    "dt_out": "--dt-out",
+    "step": "--step",
+    "horizon": "--horizon",
+    "sigma0": "--sigma0",
+    "runs": "--runs",
+    "seed": "--seed",
+}
+
+
+def _option_names(message: str) -> str:
+    """A message of ``RunSpec.validate`` / ``CampaignSpec`` with fields named as options."""
+    pattern = r"(?<![-\w.])(" + "|".join(_SPEC_OPTIONS) + r")(?![-\w.])"
+    return re.sub(pattern, lambda m: _SPEC_OPTIONS[m.group(1)], message)
+
+
+def _validate_specs(specs: Sequence[Any], scenarios: dict) -> None:
+    """``RunSpec.validate`` for every spec, the message naming the options."""
+    for spec in specs:
+        try:
+            spec.validate(scenarios)
+        except BadInput as exc:
+            raise BadInput(_option_names(str(exc))) from None
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -264,10 +604,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .scenarios import RunSpec, load_scenarios
 
     params = _load(args)
-    out = _out(args, "simulate")
     scenarios = load_scenarios()
     gain_sets = _gain_list(args.gains)
+    _check_gain_sets(gain_sets)
     if args.all:
+        given = [
+            opt
+            for opt, value in (
+                ("--scenario", args.scenario),
+                ("--case", args.case),
+                ("--design", args.design),
+                ("--sigma0", args.sigma0),
+            )
+            if value is not None
+        ]
+        if given:
+            raise BadInput(
+                f"--all runs every scenario, case and design: {', '.join(given)} cannot be "
+                "combined with it"
+            )
         specs = default_specs(
             gain_sets,
             extra=not args.no_extra,
@@ -280,8 +635,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
             specs = [replace(s, engine=args.engine) for s in specs]
     else:
-        if args.scenario is None or args.case is None:
-            raise ValueError("give --scenario and --case, or --all")
+        missing = [
+            opt
+            for opt, value in (("--scenario N", args.scenario), ("--case I|II|nominal", args.case))
+            if value is None
+        ]
+        if missing:
+            raise BadInput(
+                f"{' and '.join(missing)} required (or --all for every scenario and case)"
+            )
+        if args.no_extra:
+            raise BadInput("--no-extra applies only with --all")
         specs = [
             RunSpec(
                 args.scenario,
@@ -296,8 +660,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             )
             for g in gain_sets
         ]
-    for spec in specs:
-        spec.validate(scenarios)
+    _validate_specs(specs, scenarios)
+    _out_path(args, "simulate")
+    _check_nominal_trim(params)
+    out = _out(args, "simulate")
     bar = tqdm(total=len(specs), desc="scenarios", unit="run", disable=args.json or None)
     summary: dict[str, Any] = {}
 
@@ -357,13 +723,18 @@ def cmd_errata(args: argparse.Namespace) -> int:
     from .errata import design_comparison, e13_demonstration, e13_figure, sigma_figure
     from .figures import save_figure
     from .runs import default_specs, run_batch
+    from .scenarios import load_scenarios
 
     params = _load(args)
-    out = _out(args, "errata")
     gain_sets = _gain_list(args.gains)
+    _check_gain_sets(gain_sets)
+    specs = default_specs(gain_sets, extra=True, horizon=args.horizon)
+    _validate_specs(specs, load_scenarios())
+    _out_path(args, "errata")
+    _check_nominal_trim(params)
+    out = _out(args, "errata")
     runs_dir = Path(args.runs) if args.runs else out / "runs"
     params_file = str(args.params) if args.params else None
-    specs = default_specs(gain_sets, extra=True, horizon=args.horizon)
     docs = run_batch(specs, runs_dir, params_file=params_file, workers=args.workers)
     rows = design_comparison(docs, runs_dir)
     write_csv(rows, out / "design_comparison.csv")
@@ -406,8 +777,7 @@ def cmd_margins(args: argparse.Namespace) -> int:
     from .linear.envelope_margins import envelope_margins
 
     params = _load(args)
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    _gains(args)  # a gain file is checked before the grid is trimmed
     out = _out(args, "margins")
     nV, nh = args.grid
     run = envelope_margins(
@@ -456,27 +826,6 @@ def cmd_margins(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------------------
 
 
-def _float_list(text: str) -> list[float]:
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
-    return vals
-
-
-def _peaks(text: str) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for part in text.split(","):
-        name, sep, value = part.partition("=")
-        if not sep:
-            raise argparse.ArgumentTypeError(f"peaks look like z_V=1.2,z_h=40, got {text!r}")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(f"peak {name!r}: {value!r} is not a number") from exc
-    return out
-
-
 def _recheck(args: argparse.Namespace) -> int:
     # no cvxpy here: the recheck is solver-free
     from verification.certificates import recheck_certificate_file
@@ -503,13 +852,31 @@ def _recheck(args: argparse.Namespace) -> int:
     if res.status == "fails":
         raise CommandFailed(res.reason)
     if res.status == "invalid":
-        raise ValueError(res.reason)
+        raise BadInput(res.reason)
     return 0
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
     """``fahv verify``: certificates at the nominal trim (and a grid), or a recheck."""
     if args.recheck is not None:
+        given = [
+            opt
+            for opt, value in (
+                ("--grid", args.grid),
+                ("--eta-bounds", args.eta_bounds),
+                ("--c-alpha", args.c_alpha),
+                ("--c-Q", args.c_Q),
+                ("--peaks", args.peaks),
+                ("--out", args.out),
+                ("--params", args.params),
+            )
+            if value is not None
+        ]
+        if given:
+            raise BadInput(
+                f"--recheck re-verifies a stored certificate and takes no other input: "
+                f"{', '.join(given)} cannot be combined with it"
+            )
         return _recheck(args)
     from verification.certificates import (
         ellipsoid_document,
@@ -522,6 +889,15 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
     params = _load(args)
     gains = _gains(args)
+    net = gains.networks
+    centres = int(max(net.centres_V, net.grid_gamma_alpha**2, net.grid_gamma_alpha_Q**3))
+    if args.rbf_samples * centres > MAX_RBF_BASIS_VALUES:
+        raise BadInput(
+            f"--rbf-samples {args.rbf_samples} is too many for networks of {centres} centres: "
+            f"at most {MAX_RBF_BASIS_VALUES // centres} (the fit holds a samples x centres "
+            f"matrix, at most {MAX_RBF_BASIS_VALUES:.0e} values = "
+            f"{MAX_RBF_BASIS_VALUES * 8 / 2**30:.1f} GiB)"
+        )
     out = _out(args, "verify")
     designs = (
         ["constrained", "constrained-linear", "unconstrained"]
@@ -711,22 +1087,19 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
     params = _load(args)
     gains = load_gains(args.gains)
-    spec = CampaignSpec(
-        args.scenario, args.case, args.runs, args.seed, args.gains, args.design,
-        args.horizon, args.step, args.dt_out,
-    )  # fmt: skip
-    import os
-
+    try:
+        spec = CampaignSpec(
+            args.scenario, args.case, args.runs, args.seed, args.gains, args.design,
+            args.horizon, args.step, args.dt_out,
+        )  # fmt: skip
+    except BadInput as exc:
+        raise BadInput(_option_names(str(exc).removeprefix("campaign: "))) from None
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
-    for name in ("worst_case_evals", "margin_evals"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    if args.margin_samples < 0:
-        raise ValueError(f"--margin-samples must be >= 0, got {args.margin_samples}")
-    backend = make_backend(workers, args.dask)
-    out = _out(
-        args, f"montecarlo/s{spec.scenario}_case{spec.case}_{Path(spec.gains).stem}_seed{spec.seed}"
-    )
+    backend = make_backend(workers, args.dask)  # checks --dask; connects only when run
+    command = f"montecarlo/s{spec.scenario}_case{spec.case}_{Path(spec.gains).stem}_seed{spec.seed}"
+    _out_path(args, command)
+    _check_nominal_trim(params)
+    out = _out(args, command)
     bar = tqdm(
         total=spec.runs, desc="runs", unit="run", disable=args.no_progress or args.json or None
     )
@@ -783,6 +1156,13 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         print(f"wrote {out}")
     if not result.complete:
         raise CommandFailed(f"campaign incomplete: {len(result.rows)} of {spec.runs} runs")
+    errors = [r for r in result.rows if r.get("status") == "error"]
+    if errors and len(errors) == len(result.rows):
+        raise CommandFailed(
+            f"no run produced metrics: all {len(errors)} runs failed, the first with "
+            f"{short_value(errors[0].get('error', ''), 200)} (runs.csv; --retry-errors "
+            "recomputes them)"
+        )
     return 0
 
 
@@ -794,6 +1174,12 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from .report.builder import build_report
 
+    _load(args)
+    _check_gain_sets(_gain_list(args.gains))
+    if args.out is None:
+        check_output_dir(Path("reports") / "out", "the default output directory (give --out DIR)")
+    if args.cache is None:
+        check_output_dir(Path("reports") / "out" / "cache", "the default --cache directory")
     params_file = str(args.params) if args.params else None
     run_dir = build_report(
         args.out,
@@ -823,7 +1209,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fahv`` (all sub-commands)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fahv",
         description="Analysis and verification of the FAHV robust adaptive DSC controller "
         "(units: ft, slug, s, lbf, rad).",
@@ -838,9 +1224,14 @@ def build_parser() -> argparse.ArgumentParser:
         "alpha [rad], phi [-], delta_e [rad] (delta_c = k_ec0 delta_e) and the "
         "flexible displacements eta with eta' = 0.",
     )
-    p.add_argument("--V", type=float, required=True, help="speed [ft/s]")
-    p.add_argument("--h", type=float, required=True, help="altitude [ft]")
-    p.add_argument("--gamma", type=float, default=0.0, help="flight-path angle [rad] (default 0)")
+    p.add_argument("--V", type=_number_type("positive", "ft/s"), required=True, help="speed [ft/s]")
+    p.add_argument("--h", type=_number_type("finite", "ft"), required=True, help="altitude [ft]")
+    p.add_argument(
+        "--gamma",
+        type=_number_type("angle", "rad"),
+        default=0.0,
+        help="flight-path angle [rad] (default 0)",
+    )
     _common(p, out=False, json_flag=True)
     p.set_defaults(func=cmd_trim)
 
@@ -853,12 +1244,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--grid",
-        type=_grid,
+        type=_grid_type("envelope"),
         default=(40, 40),
         metavar="NVxNH",
         help="grid size, V points x h points (default 40x40)",
     )
-    p.add_argument("--gamma", type=float, default=0.0, help="flight-path angle [rad] (default 0)")
+    p.add_argument(
+        "--gamma",
+        type=_number_type("angle", "rad"),
+        default=0.0,
+        help="flight-path angle [rad] (default 0)",
+    )
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_envelope)
 
@@ -895,8 +1291,18 @@ def build_parser() -> argparse.ArgumentParser:
         "with --all the eight runs, the constrained-linear comparisons and the "
         "claims table of SPEC 6.",
     )
-    p.add_argument("--scenario", type=int, choices=[1, 2, 3, 4])
-    p.add_argument("--case", choices=["I", "II", "nominal"])
+    p.add_argument(
+        "--scenario",
+        type=int,
+        choices=[1, 2, 3, 4],
+        help="scenario of the paper's section 5 (required unless --all)",
+    )
+    p.add_argument(
+        "--case",
+        choices=["I", "II", "nominal"],
+        help="uncertainty case: I (30 %%), II (20 %%) or nominal; no default: required "
+        "unless --all",
+    )
     p.add_argument("--all", action="store_true", help="all scenarios and cases")
     p.add_argument(
         "--no-extra",
@@ -910,17 +1316,22 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="default: the scenario's design (SPEC 5)",
     )
-    p.add_argument("--gains", default="paper", help="paper, retuned, both, or a gain file")
-    p.add_argument("--horizon", type=float, default=None, help="simulated time [s] (default 300)")
-    p.add_argument("--step", type=float, default=2e-3, help="fast-engine step [s] (default 0.002)")
-    p.add_argument("--dt-out", type=float, default=0.1, help="output interval [s]")
+    p.add_argument(
+        "--gains",
+        type=_gains_type("paper", "retuned", "both"),
+        default="paper",
+        help="paper, retuned, both, or a gain file",
+    )
+    _run_time_args(p)
     p.add_argument(
         "--sigma0",
-        type=float,
+        type=_number_type("finite"),
         default=None,
         help="initial value of both sigma states (erratum E13 demonstrations)",
     )
-    p.add_argument("--workers", type=int, default=1, help="parallel processes")
+    p.add_argument(
+        "--workers", type=_workers_type, default=1, metavar="N", help="parallel processes"
+    )
     p.add_argument(
         "--convergence",
         action="store_true",
@@ -938,15 +1349,28 @@ def build_parser() -> argparse.ArgumentParser:
         "stay in their band), and a run from sigma(0) = 0.01 integrated by the "
         "engines and by a plain fixed-step RK4 (E13).",
     )
-    p.add_argument("--gains", default="paper", help="paper, retuned, both, or a gain file")
+    p.add_argument(
+        "--gains",
+        type=_gains_type("paper", "retuned", "both"),
+        default="paper",
+        help="paper, retuned, both, or a gain file",
+    )
     p.add_argument(
         "--runs",
+        type=_output_dir,
         default=None,
         metavar="DIR",
         help="reuse the scenario runs of a 'fahv simulate --all' directory",
     )
-    p.add_argument("--horizon", type=float, default=None, help="simulated time [s]")
-    p.add_argument("--workers", type=int, default=1)
+    p.add_argument(
+        "--horizon",
+        type=_number_type("positive", "s"),
+        default=None,
+        help="simulated time [s] (default 300)",
+    )
+    p.add_argument(
+        "--workers", type=_workers_type, default=1, metavar="N", help="parallel processes"
+    )
     _common(p, json_flag=True)
     p.set_defaults(func=cmd_errata)
 
@@ -964,7 +1388,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--grid",
-        type=_grid,
+        type=_grid_type("margins"),
         default=(20, 20),
         metavar="NVxNH",
         help="grid size, V points x h points (default 20x20)",
@@ -977,9 +1401,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _gains_arg(p)
     p.add_argument(
-        "--workers", type=int, default=1, metavar="N", help="worker processes (default 1)"
+        "--workers", type=_workers_type, default=1, metavar="N", help="worker processes (default 1)"
     )
-    p.add_argument("--gamma", type=float, default=0.0, help="flight-path angle [rad] (default 0)")
+    p.add_argument(
+        "--gamma",
+        type=_number_type("angle", "rad"),
+        default=0.0,
+        help="flight-path angle [rad] (default 0)",
+    )
     p.add_argument(
         "--no-resume",
         action="store_true",
@@ -1009,7 +1438,7 @@ def build_parser() -> argparse.ArgumentParser:
     _gains_arg(p)
     p.add_argument(
         "--grid",
-        type=_grid,
+        type=_grid_type("verify"),
         default=None,
         metavar="NVxNH",
         help="also certify an envelope grid (V points x h points over Table 1)",
@@ -1019,16 +1448,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--eta-bounds",
-        type=_float_list,
+        type=_eta_bounds,
         default=None,
         metavar="E1,E2,E3[,D1,D2,D3]",
         help="simulated bounds of |eta_i - eta_i*| [-] (and |eta_i'| [1/s]): flexible modes "
         "become a bounded perturbation of the rigid loop (default: kept in the model)",
     )
     p.add_argument(
-        "--c-alpha", type=float, default=None, help="bound of |d alpha_d_bar/dt| [rad/s^2]"
+        "--c-alpha",
+        type=_number_type("nonnegative", "rad/s^2"),
+        default=None,
+        help="bound of |d alpha_d_bar/dt| [rad/s^2]",
     )
-    p.add_argument("--c-Q", type=float, default=None, help="bound of |d Q_d_bar/dt| [rad/s^3]")
+    p.add_argument(
+        "--c-Q",
+        type=_number_type("nonnegative", "rad/s^3"),
+        default=None,
+        help="bound of |d Q_d_bar/dt| [rad/s^3]",
+    )
     p.add_argument(
         "--peaks",
         type=_peaks,
@@ -1038,7 +1475,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--rbf-samples",
-        type=int,
+        type=_int_type(10),
         default=200_000,
         metavar="N",
         help="validation samples of the RBF error estimate (default 200000)",
@@ -1067,21 +1504,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--scenario", type=int, choices=[1, 2, 3, 4], default=1)
     p.add_argument("--case", choices=["I", "II"], default="I", help="size p: I 0.30, II 0.20")
-    p.add_argument("--runs", type=int, default=1000, help="number of runs (default 1000)")
-    p.add_argument("--seed", type=int, default=7, help="seed of the samples (default 7)")
-    p.add_argument("--gains", default="paper", help="paper, retuned, or a gain file")
+    p.add_argument(
+        "--runs",
+        type=_int_type(1),
+        default=1000,
+        help="number of runs (default 1000)",
+    )
+    p.add_argument("--seed", type=_int_type(0), default=7, help="seed of the samples (default 7)")
+    p.add_argument(
+        "--gains",
+        type=_gains_type("paper", "retuned"),
+        default="paper",
+        help="paper, retuned, or a gain file",
+    )
     p.add_argument(
         "--design",
         choices=["constrained", "constrained-linear", "unconstrained"],
         default=None,
         help="default: the scenario's design",
     )
-    p.add_argument("--horizon", type=float, default=None, help="simulated time [s] (default 300)")
-    p.add_argument("--step", type=float, default=2e-3, help="fast-engine step [s] (default 0.002)")
-    p.add_argument("--dt-out", type=float, default=0.1, help="output interval [s] (default 0.1)")
+    _run_time_args(p)
     p.add_argument(
         "--workers",
-        type=int,
+        type=_workers_type,
         default=None,
         metavar="N",
         help="worker processes: a local process pool (default: one per CPU; 1 runs in "
@@ -1097,21 +1542,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--worst-case", action="store_true", help="also run the worst-case searches")
     p.add_argument(
         "--worst-case-evals",
-        type=int,
+        type=_int_type(1, MAX_EVALS, _EVALS_REASON),
         default=40,
         metavar="N",
         help="simulations of the tracking worst-case search (default 40)",
     )
     p.add_argument(
         "--margin-samples",
-        type=int,
+        type=_int_type(0, MAX_EVALS, _EVALS_REASON),
         default=100,
         metavar="N",
         help="random samples before the disk-margin search (default 100)",
     )
     p.add_argument(
         "--margin-evals",
-        type=int,
+        type=_int_type(1, MAX_EVALS, _EVALS_REASON),
         default=300,
         metavar="N",
         help="evaluations of the disk-margin search (default 300)",
@@ -1136,11 +1581,22 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="coarse grids and a 20-s horizon (minutes instead of ~10)",
     )
-    p.add_argument("--gains", default="both", help="paper, retuned or both (default both)")
-    p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument(
+        "--gains",
+        type=_gains_type("paper", "retuned", "both"),
+        default="both",
+        help="paper, retuned, both (default) or a gain file",
+    )
+    p.add_argument(
+        "--workers",
+        type=_workers_type,
+        default=2,
+        metavar="N",
+        help="parallel processes (default 2)",
+    )
     p.add_argument(
         "--cache",
-        type=Path,
+        type=_output_dir,
         default=None,
         metavar="DIR",
         help="stage cache (default reports/out/cache)",
@@ -1152,9 +1608,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run_time_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--horizon",
+        type=_number_type("positive", "s"),
+        default=None,
+        help="simulated time [s] (default: the scenario's, 300)",
+    )
+    parser.add_argument(
+        "--step",
+        type=_number_type("positive", "s"),
+        default=2e-3,
+        help="fast-engine step [s] (default 0.002)",
+    )
+    parser.add_argument(
+        "--dt-out",
+        type=_number_type("positive", "s"),
+        default=0.1,
+        help="output interval [s] (default 0.1)",
+    )
+
+
 def _gains_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--gains",
+        type=_gains_type("paper", "retuned"),
         default="paper",
         metavar="SET",
         help="controller gain set: paper (Table 4), retuned, or a TOML file",
@@ -1162,21 +1640,54 @@ def _gains_arg(parser: argparse.ArgumentParser) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``fahv`` console script."""
+    """Entry point of the ``fahv`` console script; returns the exit code (module docstring).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``fahv`` (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 ok, 1 the analysis answers no, 2 bad input, 3 internal or system error,
+        130 interrupted.
+    """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help / --version (0) or a one-line usage error (2)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    prog = f"fahv {args.command}"
     try:
         return int(args.func(args) or 0)
-    except CommandFailed as exc:
-        print(f"fahv {args.command}: {exc}", file=sys.stderr)
-        return 1
-    except (ParameterFileError, ValueError, FileNotFoundError, OSError, RuntimeError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"fahv {args.command}: error: {msg}", file=sys.stderr)
-        return 2
+    except AnalysisFailed as exc:
+        print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_NO
+    except BadInput as exc:
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print(f"fahv {args.command}: interrupted (finished results are kept)", file=sys.stderr)
+        print(f"{prog}: interrupted (finished results are kept)", file=sys.stderr)
         return 130
+    except OSError as exc:
+        # the environment, not the input (checked before) nor the code: a full disk, a
+        # directory removed or made read-only while the command ran
+        print(f"{prog}: system error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INTERNAL
+    except Exception as exc:
+        traceback.print_exc(file=sys.stderr)
+        print(
+            f"{prog}: internal error (a bug in fahv-analysis, not bad input): "
+            f"{type(exc).__name__}: {_one_line(exc)}; please report it with the traceback above",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -36,6 +36,7 @@ from .blocks.rbf import RBFNetwork, grid_network
 from .blocks.references import constant_qbar_block, prefilter_block
 from .blocks.saturation import saturation_block
 from .blocks.velocity import velocity_controller_block
+from .errors import BadInput, NotTrimmable
 from .model.cfm import STATE_NAMES
 from .model.com import com_decomposition
 from .params import ParameterSet
@@ -136,10 +137,13 @@ def controller_config(design: str, gains: GainSet, nominal: ParameterSet) -> Con
     nom = nominal.nominal
     trim = trim_level_flight(nom.V, nom.h, nom.gamma, nominal)
     if not trim.converged:
-        raise RuntimeError(f"nominal trim failed, cannot evaluate sgn_Q: {trim.reason}")
+        raise NotTrimmable(f"nominal trim failed, cannot evaluate sgn_Q: {trim.reason}")
     g_q = float(com_decomposition(trim.state, trim.input, nominal).g_Q)
     if g_q == 0.0:
-        raise ValueError("g_Q = 0 at the nominal trim: no known control direction")
+        raise BadInput(
+            f"{nominal.source_file or nominal.name}: g_Q = 0 at the nominal trim: the elevator "
+            "has no pitch authority, so the control direction sgn_Q is unknown"
+        )
     sgn = float(np.sign(g_q))
     record = (
         f"sgn_Q = {sgn:+.0f} from g_Q = {g_q:.6g} 1/s^2 of the nominal model "

@@ -11,8 +11,8 @@ CSV, metrics as JSON) and the figures.
 
 from __future__ import annotations
 
+import math
 import time
-import tomllib
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -22,6 +22,7 @@ import numpy as np
 
 from .closed_loop import DESIGNS, ClosedLoop, build_closed_loop, controller_config
 from .engines.result import SimulationResult
+from .errors import BadInput, NotTrimmable, short_value
 from .model.uncertainty import (
     CASE_SIZES,
     UncertaintySample,
@@ -30,11 +31,16 @@ from .model.uncertainty import (
 )
 from .params import ParameterSet, default_parameters
 from .params.gains import GainSet, load_gains
+from .params.loader import read_toml_file
 from .params.schema import ParameterFileError
 from .trim import trim_level_flight
 
 ENGINES = ("fast", "control")
 DEFAULT_STEP = 2e-3  # s, fast-engine step of the scenario runs
+#: the most fast-engine steps of one run (horizon / step; about 20 us per step)
+MAX_STEPS = 10**8
+#: the most output samples of one run (horizon / dt_out)
+MAX_OUTPUT_SAMPLES = 10**6
 CASES = ("I", "II")
 
 
@@ -99,10 +105,7 @@ def load_scenarios(path: str | Path | None = None) -> dict[int, Scenario]:
     """
     path = scenario_file() if path is None else Path(path)
     where = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ParameterFileError(f"{where}: cannot read scenarios: {exc}") from exc
+    data = read_toml_file(path, "scenario file")
     ref = data.get("reference")
     if not isinstance(ref, dict):
         raise ParameterFileError(f"{where}: reference: missing section")
@@ -110,8 +113,11 @@ def load_scenarios(path: str | Path | None = None) -> dict[int, Scenario]:
     for key in ("omega_f", "zeta_f", "qbar_c"):
         entry = ref.get(key)
         value = entry.get("value") if isinstance(entry, dict) else None
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise ParameterFileError(f"{where}: reference.{key}: expected a positive number")
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        if not ok or not math.isfinite(value) or not 0 < value < 1e300:
+            raise ParameterFileError(
+                f"{where}: reference.{key}: expected a positive number, got {short_value(value)}"
+            )
         consts[key] = float(value)
     out: dict[int, Scenario] = {}
     for name, sc in data.get("scenario", {}).items():
@@ -145,8 +151,11 @@ def load_scenarios(path: str | Path | None = None) -> dict[int, Scenario]:
                 raise ParameterFileError(f"{where}: {key}.design: {d!r} is not one of {DESIGNS}")
         for k in ("h_cmd", "horizon") + (("V_cmd",) if reference == "step" else ()):
             v = sc.get(k)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-                raise ParameterFileError(f"{where}: {key}.{k}: expected a number, got {v!r}")
+            ok = isinstance(v, int | float) and not isinstance(v, bool)
+            if not ok or not math.isfinite(v) or abs(v) > 1e300:  # math: no overflow on big ints
+                raise ParameterFileError(
+                    f"{where}: {key}.{k}: expected a finite number, got {short_value(v)}"
+                )
         if not sc["horizon"] > 0:
             raise ParameterFileError(f"{where}: {key}.horizon: must be > 0")
         out[number] = Scenario(
@@ -217,21 +226,47 @@ class RunSpec:
         return f"s{self.scenario}_case{self.case}_{design}_{gname}{extra}{eng}{step}{unc}"
 
     def validate(self, scenarios: dict[int, Scenario]) -> None:
-        """Raise ``ValueError`` naming the offending field."""
+        """Check every field before anything is computed.
+
+        Besides names and signs, the cost of a run is bounded: at most
+        :data:`MAX_STEPS` fast-engine steps (``horizon / step``) and
+        :data:`MAX_OUTPUT_SAMPLES` output samples (``horizon / dt_out``).
+
+        Raises
+        ------
+        BadInput
+            (a ``ValueError``) naming the offending field and its value.
+        """
         if self.scenario not in scenarios:
-            raise ValueError(f"unknown scenario {self.scenario!r}; have {sorted(scenarios)}")
+            raise BadInput(f"unknown scenario {self.scenario!r}; have {sorted(scenarios)}")
         if self.case not in CASE_SIZES:
-            raise ValueError(f"unknown case {self.case!r}; expected one of {list(CASE_SIZES)}")
+            raise BadInput(f"unknown case {self.case!r}; expected one of {list(CASE_SIZES)}")
         if self.design is not None and self.design not in DESIGNS:
-            raise ValueError(f"unknown design {self.design!r}; expected one of {DESIGNS}")
+            raise BadInput(f"unknown design {self.design!r}; expected one of {DESIGNS}")
         if self.engine not in ENGINES:
-            raise ValueError(f"unknown engine {self.engine!r}; expected one of {ENGINES}")
-        for name in ("step", "dt_out"):
+            raise BadInput(f"unknown engine {self.engine!r}; expected one of {ENGINES}")
+        for name in ("step", "dt_out", "horizon", "sigma0"):
             v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        if self.horizon is not None and not (np.isfinite(self.horizon) and self.horizon > 0):
-            raise ValueError(f"horizon must be finite and > 0, got {self.horizon!r}")
+            if v is None and name in ("horizon", "sigma0"):
+                continue
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise BadInput(f"{name} must be a finite number, got {short_value(v)}")
+            if name != "sigma0" and not v > 0:
+                raise BadInput(f"{name} must be > 0 s, got {v!r}")
+        horizon = scenarios[self.scenario].horizon if self.horizon is None else self.horizon
+        if self.engine == "fast" and horizon / self.step > MAX_STEPS:
+            raise BadInput(
+                f"horizon / step = {horizon:g} s / {self.step:g} s = {horizon / self.step:.3g} "
+                f"steps is too many: at most {MAX_STEPS:.0e} (about 20 us each: more than half "
+                "an hour per run)"
+            )
+        if horizon / self.dt_out > MAX_OUTPUT_SAMPLES:
+            raise BadInput(
+                f"horizon / dt_out = {horizon:g} s / {self.dt_out:g} s = "
+                f"{horizon / self.dt_out:.3g} output samples is too many: at most "
+                f"{MAX_OUTPUT_SAMPLES:.0e} (the history of every state and signal is kept in "
+                "memory and written to disk)"
+            )
 
 
 @dataclass
@@ -307,7 +342,7 @@ def run_scenario(
     nom = params.nominal
     trim = trim_level_flight(nom.V, nom.h, nom.gamma, params)
     if not trim.ok:
-        raise RuntimeError(f"the nominal Table-2 trim failed: {trim.reason}")
+        raise NotTrimmable(f"the nominal Table-2 trim failed: {trim.reason}")
     x0 = cl.initial_state(trim.state, sigma_phi=spec.sigma0, sigma_delta_e=spec.sigma0)
     horizon = sc.horizon if spec.horizon is None else spec.horizon
     t0 = time.perf_counter()

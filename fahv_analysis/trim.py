@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import BadInput
 from .model import vector as pv
 from .model.atmosphere import dynamic_pressure_and_mach
 from .model.cfm import cfm_rhs
@@ -148,6 +149,14 @@ def _newton(V, h, gamma, z0, p, tol, max_iter, fixed_eta=False):
     residual still decreases, so that converged points are accurate to rounding; a point
     counts as converged when its final scaled residual is <= ``tol``.
     """
+    # Non-finite values are handled here (a point whose scale, residual or Jacobian is not
+    # finite, e.g. qbar = 0 where the density underflows, stops iterating and is reported
+    # as not converged with its reason), so numpy's warnings about them are not shown.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        return _newton_iterations(V, h, gamma, z0, p, tol, max_iter, fixed_eta)
+
+
+def _newton_iterations(V, h, gamma, z0, p, tol, max_iter, fixed_eta):
     polish = max(1e-4 * tol, 1e-15)
     z = np.array(z0, dtype=float)
     qbar, _ = dynamic_pressure_and_mach(V, h, p)
@@ -156,14 +165,14 @@ def _newton(V, h, gamma, z0, p, tol, max_iter, fixed_eta=False):
         scale = scale[:, :3]
     nu = 3 if fixed_eta else 6
     iters = np.zeros(len(V), dtype=int)
-    stalled = np.zeros(len(V), dtype=bool)
+    # a point without a finite, positive scale (qbar = 0 or not finite) cannot be solved
+    stalled = ~(np.all(np.isfinite(scale), axis=1) & (qbar > 0))
     r = _residual(V, h, gamma, z, p, scale, fixed_eta)
     norm = np.max(np.abs(r), axis=1)
     for _ in range(max_iter):
         active = np.flatnonzero(~(norm <= polish) & ~stalled & np.all(np.isfinite(z), axis=1))
         if active.size == 0:
             break
-        iters[active] += 1
         x, u = _assemble(V[active], h[active], gamma[active], z[active])
         A, B = cfm_jacobians(x, u, p)
         cols = np.concatenate([A[:, :, 3:4], B, A[:, :, 5:8]], axis=2)
@@ -171,6 +180,13 @@ def _newton(V, h, gamma, z0, p, tol, max_iter, fixed_eta=False):
         if fixed_eta:
             J = J[:, :3, :3]
         J = J * scale[active][:, :, None]
+        finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(np.isfinite(r[active]), axis=1)
+        if not np.all(finite):  # the model is not finite here: no Newton step exists
+            stalled[active[~finite]] = True
+            active, J = active[finite], J[finite]
+            if active.size == 0:
+                break
+        iters[active] += 1
         ra = r[active]
         try:
             dz = np.linalg.solve(J, -ra[..., None])[..., 0]
@@ -263,13 +279,26 @@ def _authority(params: ParameterSet, phi: float, de: float) -> dict[str, dict[st
 
 def _results(params, V, h, gamma, z, r, iters, converged, tol) -> list[TrimResult]:
     p = pv.pack_parameters(params)
-    qbar, mach = dynamic_pressure_and_mach(V, h, p)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        qbar, mach = dynamic_pressure_and_mach(V, h, p)
     out = []
     for i in range(len(V)):
         alpha, phi, de, e1, e2, e3 = (float(v) for v in z[i])
         dc = params.canard.k_ec0 * de
         rn = float(np.max(np.abs(r[i])))
-        if not converged[i]:
+        if not converged[i] and not (np.isfinite(qbar[i]) and qbar[i] > 0):
+            violation = "qbar"
+            reason = (
+                f"no trim: qbar = {qbar[i]:.3g} psf at V = {V[i]:g} ft/s, h = {h[i]:g} ft "
+                "(no dynamic pressure: no aerodynamic force can balance the weight)"
+            )
+        elif not converged[i] and not np.isfinite(rn):
+            violation = "no_convergence"
+            reason = (
+                f"no convergence: the model is not finite at V = {V[i]:g} ft/s, h = {h[i]:g} ft "
+                f"(scaled residual {rn:.3g} after {int(iters[i])} Newton iterations)"
+            )
+        elif not converged[i]:
             violation = "no_convergence"
             reason = (
                 f"no convergence: scaled residual {rn:.3g} > tol {tol:g} after "
@@ -308,11 +337,11 @@ def _validate_condition(V, h, gamma) -> None:
     for name, value in (("V", V), ("h", h), ("gamma", gamma)):
         arr = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"trim: {name} must be finite, got {value!r}")
+            raise BadInput(f"trim: {name} must be finite, got {value!r}")
     if np.any(np.asarray(V, dtype=float) <= 0.0):
-        raise ValueError(f"trim: V must be > 0 ft/s, got {V!r}")
+        raise BadInput(f"trim: V must be > 0 ft/s, got {V!r}")
     if np.any(np.abs(np.asarray(gamma, dtype=float)) >= np.pi / 2):
-        raise ValueError(f"trim: |gamma| must be below pi/2 rad, got {gamma!r}")
+        raise BadInput(f"trim: |gamma| must be below pi/2 rad, got {gamma!r}")
 
 
 def trim_level_flight(

@@ -58,12 +58,11 @@ def test_params_flag_round_trip(tmp_path, params, capsys):
 
 
 def test_help_mentions_units(capsys):
-    with pytest.raises(SystemExit):
-        main(["trim", "--help"])
+    assert main(["trim", "--help"]) == 0
     assert "[ft/s]" in capsys.readouterr().out
 
 
 def test_bad_grid_argument(capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["envelope", "--grid", "40"])
-    assert info.value.code == 2
+    assert main(["envelope", "--grid", "40"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--grid" in err and "'40'" in err

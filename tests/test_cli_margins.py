@@ -5,8 +5,6 @@ from __future__ import annotations
 import csv
 import json
 
-import pytest
-
 from fahv_analysis.cli import main
 
 
@@ -57,7 +55,6 @@ def test_margins_without_analysable_points_exits_1(tmp_path, capsys, gains):
 
 
 def test_margins_help_mentions_units(capsys):
-    with pytest.raises(SystemExit):
-        main(["margins", "--help"])
+    assert main(["margins", "--help"]) == 0
     out = capsys.readouterr().out
     assert "[ft/s]" in out and "rad/s" in out

@@ -266,3 +266,30 @@ def test_cli_simulate_short(tmp_path, capsys):
     (label,) = out
     assert label == "s3_caseII_constrained_paper" and out[label]["status"] == "ok"
     assert (tmp_path / "figures" / "s3_constrained_paper_tracking.svg").stat().st_size > 0
+
+
+def test_run_spec_bounds_are_bad_input_with_the_reason():
+    from fahv_analysis.errors import BadInput
+    from fahv_analysis.scenarios import MAX_OUTPUT_SAMPLES, MAX_STEPS, RunSpec, load_scenarios
+
+    scenarios = load_scenarios()
+    for spec, match in (
+        (RunSpec(1, "I", step=1e-9), "steps is too many"),
+        (RunSpec(1, "I", horizon=1e9), "steps is too many"),
+        (RunSpec(1, "I", dt_out=1e-6), "output samples is too many"),
+        (RunSpec(1, "I", sigma0=float("nan")), "sigma0 must be a finite number"),
+        (RunSpec(1, "I", horizon=-1.0), "horizon must be > 0"),
+    ):
+        with pytest.raises(BadInput, match=match):
+            spec.validate(scenarios)
+    # the largest allowed run is accepted
+    RunSpec(1, "I", step=300.0 / MAX_STEPS, dt_out=300.0 / MAX_OUTPUT_SAMPLES).validate(scenarios)
+
+
+def test_an_untrimmable_nominal_point_is_an_analysis_answer(params):
+    from fahv_analysis.errors import AnalysisFailed
+    from fahv_analysis.scenarios import RunSpec, run_scenario
+
+    bad = params.with_values({"input_limits.phi": {"lower": 0.1, "upper": 0.2}})
+    with pytest.raises(AnalysisFailed, match="nominal Table-2 trim failed"):
+        run_scenario(RunSpec(1, "I", horizon=0.1), bad)

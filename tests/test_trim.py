@@ -106,3 +106,12 @@ def test_bad_condition_is_rejected(params):
         trim_level_flight(-1.0, 85000.0, 0.0, params)
     with pytest.raises(ValueError, match="finite"):
         trim_level_flight(float("nan"), 85000.0, 0.0, params)
+
+
+@pytest.mark.filterwarnings("error")  # numpy's divide/invalid warnings are handled, not shown
+def test_no_dynamic_pressure_is_a_reason_not_a_warning(params):
+    res = trim_level_flight(7846.0, 1e9, 0.0, params)
+    assert not res.ok and not res.converged and res.violation == "qbar"
+    assert "qbar = 0 psf" in res.reason and "h = 1e+09 ft" in res.reason
+    res = trim_level_flight(1e9, 85000.0, 0.0, params)  # a speed where the model overflows
+    assert not res.ok and res.reason

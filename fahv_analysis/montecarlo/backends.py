@@ -24,6 +24,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
+from ..errors import BadInput
+
 Task = Any
 Fn = Callable[[Task], dict[str, Any]]
 OnFailure = Callable[[Task, str], dict[str, Any]]
@@ -60,8 +62,8 @@ class ProcessPoolBackend:
     """
 
     def __init__(self, workers: int):
-        if not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise BadInput(f"workers must be an integer >= 1, got {workers!r}")
         self.workers = workers
 
     def map_unordered(self, fn: Fn, tasks: Sequence[Task], on_failure: OnFailure):
@@ -129,19 +131,9 @@ class DaskBackend:
     """
 
     def __init__(self, address: str = "local", workers: int = 2):
-        try:
-            import distributed  # noqa: F401
-        except ImportError as exc:  # pragma: no cover - dask is a test/optional dependency
-            raise RuntimeError(
-                "the Dask backend needs dask.distributed: pip install 'fahv-analysis[dask]'"
-            ) from exc
-        if address != "local" and not address.startswith(("tcp://", "tls://", "inproc://")):
-            raise ValueError(
-                f"--dask must be 'local' or a scheduler address like tcp://HOST:PORT, "
-                f"got {address!r}"
-            )
-        if not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+        check_dask_address(address)
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise BadInput(f"workers must be an integer >= 1, got {workers!r}")
         self.address = address
         self.workers = workers
         self._n_workers_seen = 0
@@ -190,6 +182,34 @@ class DaskBackend:
         return f"dask.distributed ({where}, {n} workers)"
 
 
+def check_dask_address(address: str) -> None:
+    """Check a ``--dask`` value without connecting: ``local`` or ``tcp://HOST:PORT`` (also
+    ``tls://``, ``inproc://``), and that ``dask.distributed`` is installed.
+
+    Raises
+    ------
+    BadInput
+        Naming ``--dask`` and the value.
+    """
+    import importlib.util
+
+    if not isinstance(address, str) or (
+        address != "local" and not address.startswith(("tcp://", "tls://", "inproc://"))
+    ):
+        raise BadInput(
+            f"--dask must be 'local' or a scheduler address like tcp://HOST:PORT, got {address!r}"
+        )
+    if address.startswith(("tcp://", "tls://")):
+        host, sep, port = address.split("://", 1)[1].rpartition(":")
+        if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise BadInput(f"--dask: {address!r} needs a host and a port 1-65535 (tcp://HOST:PORT)")
+    if importlib.util.find_spec("distributed") is None:  # pragma: no cover - in the test extras
+        raise BadInput(
+            "--dask needs dask.distributed, which is not installed: "
+            "pip install 'fahv-analysis[dask]'"
+        )
+
+
 def make_backend(workers: int = 1, dask: str | None = None) -> Backend:
     """The backend of the command-line options ``--workers N`` and ``--dask ADDRESS``.
 
@@ -201,7 +221,7 @@ def make_backend(workers: int = 1, dask: str | None = None) -> Backend:
         ``"local"`` or a scheduler address (:class:`DaskBackend`).
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
+        raise BadInput(f"--workers must be an integer >= 1, got {workers!r}")
     if dask is not None:
         return DaskBackend(dask, workers=workers)
     if workers == 1:

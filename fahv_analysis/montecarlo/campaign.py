@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from ..errors import BadInput
 from ..model.uncertainty import (
     CASE_SIZES,
     UNCERTAIN_KEYS,
@@ -37,6 +38,9 @@ from ..params import ParameterSet, default_parameters
 from ..params.gains import GainSet, gains_from_mapping, gains_to_mapping, load_gains
 from ..params.loader import parameters_from_mapping, parameters_to_mapping
 from ..scenarios import DEFAULT_STEP, load_scenarios
+
+#: the most runs of one campaign
+MAX_RUNS = 10**6
 
 #: column of the sample coefficient ``key`` in a row
 SAMPLE_PREFIX = "s."
@@ -100,19 +104,25 @@ class CampaignSpec:
         from ..scenarios import RunSpec
 
         if self.case not in ("I", "II"):
-            raise ValueError(f"campaign: case must be 'I' or 'II' (sets p), got {self.case!r}")
-        if not isinstance(self.runs, int) or self.runs < 1:
-            raise ValueError(f"campaign: runs must be a positive integer, got {self.runs!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"campaign: seed must be an integer >= 0, got {self.seed!r}")
+            raise BadInput(f"campaign: case must be 'I' or 'II' (sets p), got {self.case!r}")
+        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
+            raise BadInput(f"campaign: runs must be a positive integer, got {self.runs!r}")
+        if self.runs > MAX_RUNS:
+            raise BadInput(
+                f"campaign: runs = {self.runs} is too many: at most {MAX_RUNS} (every run is a "
+                "task built up front and a row of runs.jsonl; a million 300-s simulations take "
+                "weeks)"
+            )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise BadInput(f"campaign: seed must be an integer >= 0, got {self.seed!r}")
         run = RunSpec(self.scenario, self.case, self.design, self.gains, "fast", self.horizon,
                       self.step, self.dt_out)  # fmt: skip
         try:
             run.validate(load_scenarios())  # scenario, design, step, dt_out, horizon
         except ValueError as exc:
-            raise ValueError(f"campaign: {exc}") from None
+            raise BadInput(f"campaign: {exc}") from None
         if self.step >= self.dt_out:
-            raise ValueError(
+            raise BadInput(
                 f"campaign: step ({self.step!r} s) must be smaller than dt_out ({self.dt_out!r} s)"
             )
 

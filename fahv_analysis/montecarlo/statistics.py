@@ -6,13 +6,29 @@
 - The fraction of runs that departed (the engine's hard stop: a state left its admissible
   range or the integration failed), with the Wilson 95 % interval.
 - Sensitivity: Spearman rank correlation of every uncertain coefficient's direction s_k
-  with every outcome (``scipy.stats.spearmanr``), with its p-value, and for departure the
-  point-biserial (Pearson) correlation of s_k with the 0/1 outcome; coefficients ranked by
-  the largest absolute correlation.
+  with every outcome, and for departure the point-biserial (Pearson) correlation of s_k
+  with the 0/1 outcome, each with a two-sided p-value; coefficients ranked by the largest
+  absolute correlation.
+
+p-values (:func:`correlation_test`) are permutation p-values where the usual
+t-approximation is not valid: with n runs,
+
+- n <= :data:`EXACT_MAX_N` (9): exact, over all n! pairings (at n = 3, rho = 1 has
+  p = 2/6 = 1/3, not the t-approximation's 0);
+- n <= :data:`PERMUTATION_MAX_N` (500): :data:`N_PERMUTATIONS` random pairings with a
+  fixed seed, p = (b + 1)/(m + 1) (b of the m pairings at least as extreme), so p is
+  never 0 and reproducible;
+- larger n: the t-approximation (``scipy.stats.spearmanr`` / ``pearsonr``), which scipy's
+  documentation calls accurate only for large samples (> 500 observations).
+
+Ties (a constant coefficient, the 0/1 departure outcome) are handled by permuting the
+(mid-)ranks or values themselves, so the permutation distribution is exact for them.
+The permutations are drawn once per n and shared by all pairs of a campaign.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -60,6 +76,92 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     lo = 0.0 if successes == 0 else max(0.0, centre - half)  # exact ends at k = 0 and k = n
     hi = 1.0 if successes == n else min(1.0, centre + half)
     return lo, hi
+
+
+#: largest n with the exact permutation p-value (9! = 362880 pairings)
+EXACT_MAX_N = 9
+#: largest n with a random-permutation p-value; above it the t-approximation
+PERMUTATION_MAX_N = 500
+#: random pairings of the permutation p-value (resolution 1e-4)
+N_PERMUTATIONS = 9_999
+#: seed of the random pairings (the p-values are reproducible)
+PERMUTATION_SEED = 20140101
+
+
+@functools.lru_cache(maxsize=4)
+def _pairings(n: int) -> np.ndarray:
+    """Permutations of ``range(n)``, one per row: all n! for n <= EXACT_MAX_N (built by
+    inserting k at every position of the permutations of ``range(k)``), else
+    N_PERMUTATIONS seeded random ones."""
+    if n > EXACT_MAX_N:
+        rng = np.random.default_rng(PERMUTATION_SEED)
+        return rng.permuted(np.tile(np.arange(n, dtype=np.int16), (N_PERMUTATIONS, 1)), axis=1)
+    perms = np.zeros((1, 0), dtype=np.int16)
+    for k in range(n):
+        m = perms.shape[0]
+        grown = np.empty((m * (k + 1), k + 1), dtype=np.int16)
+        for pos in range(k + 1):
+            block = grown[pos * m : (pos + 1) * m]
+            block[:, :pos] = perms[:, :pos]
+            block[:, pos] = k
+            block[:, pos + 1 :] = perms[:, pos:]
+        perms = grown
+    return perms
+
+
+def correlation_tests(
+    X: np.ndarray, y: np.ndarray, method: str = "spearman"
+) -> list[tuple[float, float, str]]:
+    """Correlation of every column of ``X`` with ``y`` and its two-sided p-value (module
+    docstring); one permutation distribution of ``y`` serves all columns.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, k)
+        k samples paired with ``y``; n >= 3, finite, no column constant.
+    y : array_like, shape (n,)
+        Finite, not constant.
+    method : {"spearman", "pearson"}
+        Rank (Spearman) or linear (Pearson; point-biserial for a 0/1 ``y``) correlation.
+
+    Returns
+    -------
+    list of (rho, p_value, p_method)
+        Per column: the coefficient, P(|rho*| >= |rho|) under independence, and how the
+        p-value was computed (exact permutation, random permutation, t-approximation).
+    """
+    X = np.asarray(X, dtype=float).reshape(len(y), -1)
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    if n < 3:
+        raise ValueError(f"a correlation test needs n >= 3 pairs, got {n}")
+    if method == "spearman":
+        X, y = stats.rankdata(X, axis=0), stats.rankdata(y)
+    elif method != "pearson":
+        raise ValueError(f"method must be 'spearman' or 'pearson', got {method!r}")
+    Xc, yc = X - X.mean(axis=0), y - y.mean()
+    norms = np.sqrt(np.sum(Xc * Xc, axis=0) * float(yc @ yc))
+    rho = (yc @ Xc) / norms
+    if n > PERMUTATION_MAX_N:
+        # on ranks for Spearman: the t-approximation of stats.spearmanr
+        p = [float(stats.pearsonr(X[:, j], y).pvalue) for j in range(X.shape[1])]
+        return [(float(r), pj, "t-approximation (n > 500)") for r, pj in zip(rho, p, strict=True)]
+    perms = _pairings(n)
+    null = np.abs((Xc.T @ np.ascontiguousarray(yc[perms].T)) / norms[:, None])  # (k, pairings)
+    extreme = np.count_nonzero(null >= (np.abs(rho) * (1.0 - 1e-12) - 1e-15)[:, None], axis=1)
+    m = len(perms)
+    if n <= EXACT_MAX_N:
+        label = f"exact permutation ({m} pairings)"
+        return [(float(r), int(b) / m, label) for r, b in zip(rho, extreme, strict=True)]
+    label = f"permutation ({m} seeded random pairings)"
+    return [(float(r), (int(b) + 1) / (m + 1), label) for r, b in zip(rho, extreme, strict=True)]
+
+
+def correlation_test(
+    x: np.ndarray, y: np.ndarray, method: str = "spearman"
+) -> tuple[float, float, str]:
+    """``(rho, p_value, p_method)`` of one pair of samples (:func:`correlation_tests`)."""
+    return correlation_tests(np.asarray(x, dtype=float)[:, None], y, method)[0]
 
 
 def _values(rows: Sequence[dict[str, Any]], col: str) -> np.ndarray:
@@ -121,13 +223,11 @@ def rank_correlations(
             ok = np.isfinite(y)
             if ok.sum() < 3 or np.ptp(y[ok]) == 0:
                 continue
-            for j, key in enumerate(UNCERTAIN_KEYS):
-                x = S[ok, j]
-                if method == "spearman":
-                    r = stats.spearmanr(x, y[ok])
-                else:
-                    r = stats.pearsonr(x, y[ok])
-                rho, pval = float(r.statistic), float(r.pvalue)
+            Xk = S[ok]
+            varying = [j for j in range(len(UNCERTAIN_KEYS)) if np.ptp(Xk[:, j]) > 0]
+            tests = correlation_tests(Xk[:, varying], y[ok], method.split(" ")[0])
+            for j, (rho, pval, p_method) in zip(varying, tests, strict=True):
+                key = UNCERTAIN_KEYS[j]
                 result.append(
                     {
                         "coefficient": key,
@@ -135,6 +235,7 @@ def rank_correlations(
                         "method": method,
                         "rho": rho,
                         "p_value": pval,
+                        "p_method": p_method,
                         "n": int(ok.sum()),
                     }  # fmt: skip
                 )

@@ -21,6 +21,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from ..errors import BadInput
 from ..io import ensure_dir, to_jsonable, write_csv, write_json
 from .campaign import LEADING_COLUMNS, SAMPLE_PREFIX, TIMING_COLUMNS, CampaignSpec
 
@@ -42,8 +43,9 @@ class CampaignStore:
 
         Raises
         ------
-        ValueError
-            When the directory holds a different campaign (another key), naming the file.
+        BadInput
+            (a ``ValueError``) when the directory holds a different campaign (another key)
+            or an unreadable header, naming the file.
         """
         directory = ensure_dir(out)
         header = directory / "campaign.json"
@@ -51,9 +53,9 @@ class CampaignStore:
             try:
                 doc = json.loads(header.read_text())
             except (OSError, json.JSONDecodeError) as exc:
-                raise ValueError(f"{header}: unreadable campaign header ({exc})") from exc
+                raise BadInput(f"{header}: unreadable campaign header ({exc})") from exc
             if doc.get("key") != key:
-                raise ValueError(
+                raise BadInput(
                     f"{header}: this directory holds a different campaign (scenario "
                     f"{doc.get('spec', {}).get('scenario')}, case {doc.get('spec', {}).get('case')}"
                     f", seed {doc.get('spec', {}).get('seed')}, gains "

@@ -103,18 +103,20 @@ def summarize_campaign(
     write_json(doc, d / "statistics.json")
     if stats["sensitivity"]:
         write_csv(stats["sensitivity"], d / "sensitivity.csv")
-    fig_dir = ensure_dir(d / "figures")
-    title = (
-        f"Scenario {spec['scenario']}, case {spec['case']} size, gains {spec['gains']}, "
-        f"{stats['runs']} runs (seed {spec['seed']})"
-    )
-    save_figure(distributions_figure(result.rows, title), fig_dir / "mc_distributions", formats)
-    save_figure(sensitivity_figure(stats["sensitivity"], title=title), fig_dir / "mc_sensitivity",
-                formats)  # fmt: skip
-    zv = [e for e in stats["sensitivity"] if e["outcome"] == "max_abs_z_V"]
-    if zv:
-        save_figure(scatter_figure(result.rows, zv[0]["coefficient"], title=title),
-                    fig_dir / "mc_scatter", formats)  # fmt: skip
+    if formats:  # no figures: no figures/ directory either
+        fig_dir = ensure_dir(d / "figures")
+        title = (
+            f"Scenario {spec['scenario']}, case {spec['case']} size, gains {spec['gains']}, "
+            f"{stats['runs']} runs (seed {spec['seed']})"
+        )
+        save_figure(distributions_figure(result.rows, title), fig_dir / "mc_distributions",
+                    formats)  # fmt: skip
+        save_figure(sensitivity_figure(stats["sensitivity"], title=title),
+                    fig_dir / "mc_sensitivity", formats)  # fmt: skip
+        zv = [e for e in stats["sensitivity"] if e["outcome"] == "max_abs_z_V"]
+        if zv:
+            save_figure(scatter_figure(result.rows, zv[0]["coefficient"], title=title),
+                        fig_dir / "mc_scatter", formats)  # fmt: skip
     text = "\n\n".join(summary_lines(stats, spec))
     (d / "summary.md").write_text(f"# Monte Carlo campaign\n\n{text}\n", encoding="utf-8")
     return doc

@@ -8,7 +8,6 @@ vehicle parameter files (:mod:`fahv_analysis.params.loader`).
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -16,7 +15,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .loader import parameters_to_mapping, read_document
+from .loader import parameters_to_mapping, read_document, read_toml_file
 from .schema import (
     _NONNEGATIVE,
     _POSITIVE,
@@ -66,14 +65,40 @@ class AltitudeGains:
     psi_delta_e: float = _scalar("-", _POSITIVE, "band of sigma_delta_e (67)")
 
 
+#: the largest number of centres of one RBF network (see :class:`NetworkConfig`)
+MAX_CENTRES = 1000
+_SIZE_REASON = (
+    f"a network has at most {MAX_CENTRES} centres: each is evaluated at every step, and "
+    "fahv verify fits a samples x centres matrix, 1.6 GB at 200000 samples"
+)
+
+
 @dataclass(frozen=True, slots=True)
 class NetworkConfig:
     """RBF networks (23): Gaussian centres on uniform grids over [-1, 1] of the inputs
-    normalised over Table 1, widths in normalised units."""
+    normalised over Table 1, widths in normalised units.
 
-    centres_V: float = _scalar("-", _POSITIVE_INTEGER, "centres of xi_V(V)")
-    grid_gamma_alpha: float = _scalar("-", _POSITIVE_INTEGER, "per-axis grid of xi_gamma")
-    grid_gamma_alpha_Q: float = _scalar("-", _POSITIVE_INTEGER, "per-axis grid of xi_alpha, xi_Q")
+    Sizes are bounded so that no network has more than :data:`MAX_CENTRES` centres
+    (``centres_V``, ``grid_gamma_alpha``^2, ``grid_gamma_alpha_Q``^3).
+    """
+
+    centres_V: float = _scalar(
+        "-", _POSITIVE_INTEGER, "centres of xi_V(V)", upper=MAX_CENTRES, upper_reason=_SIZE_REASON
+    )
+    grid_gamma_alpha: float = _scalar(
+        "-",
+        _POSITIVE_INTEGER,
+        "per-axis grid of xi_gamma (grid^2 centres)",
+        upper=int(MAX_CENTRES**0.5),
+        upper_reason=_SIZE_REASON,
+    )
+    grid_gamma_alpha_Q: float = _scalar(
+        "-",
+        _POSITIVE_INTEGER,
+        "per-axis grid of xi_alpha, xi_Q (grid^3 centres)",
+        upper=round(MAX_CENTRES ** (1 / 3)),
+        upper_reason=_SIZE_REASON,
+    )
     width_V: float = _scalar("-", _POSITIVE)
     width_gamma: float = _scalar("-", _POSITIVE)
     width_alpha: float = _scalar("-", _POSITIVE)
@@ -143,16 +168,11 @@ def load_gains(name_or_path: str | Path = "paper") -> GainSet:
     path = Path(name_or_path)
     if text_name in SHIPPED_GAINS and not path.is_file():
         path = shipped_gain_file(text_name)
-    where = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterFileError(f"{where}: cannot read file: {exc.strerror or exc}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterFileError(f"{where}: not valid TOML: {exc}") from exc
-    return gains_from_mapping(data, where)
+    elif not path.exists() and not path.suffix:
+        raise ParameterFileError(
+            f"{text_name}: not a shipped gain set ({', '.join(SHIPPED_GAINS)}) and no such file"
+        )
+    return gains_from_mapping(read_toml_file(path), str(path))
 
 
 def gains_from_mapping(data: Mapping[str, Any], where: str = "<memory>") -> GainSet:

@@ -88,16 +88,64 @@ def load_parameters(path: str | Path | None = None) -> ParameterSet:
         file, the key and the problem.
     """
     path = shipped_parameter_file() if path is None else Path(path)
+    return parameters_from_mapping(read_toml_file(path), where=str(path))
+
+
+#: the largest input TOML file read (parameter, gain and scenario files are a few kB)
+MAX_TOML_BYTES = 16 * 1024 * 1024
+
+
+def read_toml_file(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """Read a TOML file; every failure is a one-line :class:`ParameterFileError`.
+
+    The text must be UTF-8; a leading UTF-8 byte-order mark (written by some Windows
+    editors) is accepted and ignored.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for messages (``"file"``, ``"scenario file"``).
+
+    Raises
+    ------
+    ParameterFileError
+        Naming the file and the problem: missing, a directory or a device, unreadable,
+        larger than :data:`MAX_TOML_BYTES`, not UTF-8, not valid TOML.
+    """
+    path = Path(path)
     where = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        if path.is_dir():
+            raise ParameterFileError(f"{where}: is a directory, not a TOML {what}")
+        if path.exists() and not path.is_file():
+            raise ParameterFileError(f"{where}: not a regular file (a device or a pipe?)")
+        size = path.stat().st_size
+        if size > MAX_TOML_BYTES:
+            raise ParameterFileError(
+                f"{where}: {size} bytes is too large for a TOML {what} (at most "
+                f"{MAX_TOML_BYTES} bytes; parameter and gain files are a few kB)"
+            )
+        raw = path.read_bytes()
     except OSError as exc:
-        raise ParameterFileError(f"{where}: cannot read file: {exc.strerror or exc}") from exc
+        raise ParameterFileError(f"{where}: cannot read {what}: {exc.strerror or exc}") from None
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ParameterFileError(
+            f"{where}: the file is UTF-16 (byte-order mark {raw[:2].hex(' ').upper()}); "
+            "TOML files are UTF-8: save it as UTF-8"
+        )
     try:
-        data = tomllib.loads(text)
+        text = raw.decode("utf-8-sig")  # utf-8-sig: a leading BOM is dropped
+    except UnicodeDecodeError as exc:
+        raise ParameterFileError(
+            f"{where}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start} "
+            "cannot be decoded); TOML files are UTF-8"
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterFileError(f"{where}: not valid TOML: {exc}") from exc
-    return parameters_from_mapping(data, where=where)
+        raise ParameterFileError(f"{where}: not valid TOML: {exc}") from None
 
 
 def default_parameters() -> ParameterSet:

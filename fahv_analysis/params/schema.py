@@ -27,6 +27,8 @@ from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any
 
+from ..errors import BadInput, short_value
+
 PROVENANCE_KINDS = ("published", "representative", "calibrated")
 #: the key of an entry that justifies each provenance kind
 PROVENANCE_JUSTIFICATION = {
@@ -36,8 +38,8 @@ PROVENANCE_JUSTIFICATION = {
 }
 
 
-class ParameterFileError(ValueError):
-    """A parameter file (or mapping) is malformed.
+class ParameterFileError(BadInput):
+    """A parameter file (or mapping) is malformed (bad input: exit code 2 of ``fahv``).
 
     The message names the file, the offending key and the problem, for example
     ``my.toml: mass.m: value -3.0 is not physically possible (must be > 0)``.
@@ -95,8 +97,26 @@ _GT_ONE = "greater_than_one"  # value > 1
 _POSITIVE_INTEGER = "positive_integer"  # whole number >= 1
 
 
-def _scalar(unit: str, check: str | None = None, doc: str = "") -> Any:
-    return field(metadata={"shape": "scalar", "unit": unit, "check": check, "doc": doc})
+def _scalar(
+    unit: str,
+    check: str | None = None,
+    doc: str = "",
+    *,
+    upper: float | None = None,
+    upper_reason: str = "",
+) -> Any:
+    """A scalar field; ``upper`` (with ``upper_reason``, stated in the error) bounds sizes
+    whose cost grows with the value."""
+    return field(
+        metadata={
+            "shape": "scalar",
+            "unit": unit,
+            "check": check,
+            "doc": doc,
+            "upper": upper,
+            "upper_reason": upper_reason,
+        }
+    )
 
 
 def _vector(n: int, unit: str, check: str | None = None, doc: str = "") -> Any:
@@ -399,8 +419,14 @@ def replace_values(
 
 def _number(raw: Any, key: str, where: str) -> float:
     if isinstance(raw, bool) or not isinstance(raw, int | float):
-        raise ParameterFileError(f"{where}: {key}: value {raw!r} is not a number")
-    value = float(raw)
+        raise ParameterFileError(f"{where}: {key}: value {short_value(raw)} is not a number")
+    try:
+        value = float(raw)
+    except OverflowError:  # an integer beyond the float range (> ~1.8e308)
+        raise ParameterFileError(
+            f"{where}: {key}: value {short_value(raw)} is too large (beyond the float range, "
+            "about 1.8e308)"
+        ) from None
     if not math.isfinite(value):
         raise ParameterFileError(f"{where}: {key}: value {raw!r} is not finite")
     return value
@@ -453,6 +479,12 @@ def validate_value(raw: Any, f: Any, key: str, where: str) -> Any:
     if shape == "scalar":
         value = _number(raw, key, where)
         _check(value, check, key, where)
+        upper = f.metadata.get("upper")
+        if upper is not None and value > upper:
+            raise ParameterFileError(
+                f"{where}: {key}: value {value:g} is too large: at most {upper:g} "
+                f"({f.metadata.get('upper_reason', '')})"
+            )
         return value
     if shape == "range":
         if isinstance(raw, Range):

@@ -42,19 +42,21 @@ def test_montecarlo_worst_case_text_output(tmp_path, capsys):
     assert "worst case, margin: worst found multiloop disk alpha" in text
     doc = json.loads((tmp_path / "result.json").read_text())
     assert doc["worst_case_margin"]["cases"]["II"]["p"] == 0.2
+    assert not (tmp_path / "figures").exists()  # --no-figures: no figures/ either
 
 
 def test_montecarlo_bad_input_is_one_line_error(tmp_path, capsys):
+    # more cases in tests/test_cli_bad_input.py
     assert main(["montecarlo", "--runs", "0", "--out", str(tmp_path)]) == 2
-    assert "runs must be a positive integer, got 0" in capsys.readouterr().err
+    assert "argument --runs: expected a whole number >= 1, got '0'" in capsys.readouterr().err
     assert main(["montecarlo", "--runs", "1", "--dask", "localhost", "--out", str(tmp_path)]) == 2
     assert "tcp://HOST:PORT" in capsys.readouterr().err
     assert main(["montecarlo", "--runs", "1", "--workers", "0", "--out", str(tmp_path)]) == 2
-    assert "--workers must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert "argument --workers: expected a whole number >= 1, got '0'" in capsys.readouterr().err
     assert (
         main(["montecarlo", "--runs", "1", "--worst-case-evals", "0", "--out", str(tmp_path)]) == 2
     )
-    assert "--worst-case-evals must be >= 1, got 0" in capsys.readouterr().err
+    assert "argument --worst-case-evals: expected a whole number >= 1" in capsys.readouterr().err
     assert main(["montecarlo", "--runs", "1", "--horizon", "0.2", "--out", str(tmp_path),
                  "--no-progress"]) == 0  # fmt: skip
     capsys.readouterr()

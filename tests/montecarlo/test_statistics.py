@@ -89,3 +89,62 @@ def test_campaign_statistics_counts_and_intervals():
     assert st_["coefficient_ranking"][0]["coefficient"] == "thrust.CT_0"
     assert st_["worst_runs"][0]["status"] == "diverged"
     assert st_["errors"] == [{"run": 60, "error": "boom"}]
+
+
+# ---- p-values with few runs: exact or permutation, never the t-approximation's 0 ---------
+
+
+@pytest.mark.parametrize(
+    "x, y, method, rho, p",
+    [
+        # n = 3: 3! = 6 pairings, rho = +-1 for one each, so P(|rho| >= 1) = 2/6
+        ([1, 2, 3], [1, 2, 3], "spearman", 1.0, 1 / 3),
+        ([0.1, 0.5, 0.7], [9.0, 4.0, -1.0], "spearman", -1.0, 1 / 3),
+        # n = 4: 2 of 24 pairings reach |rho| = 1
+        ([1, 2, 3, 4], [10, 20, 30, 40], "spearman", 1.0, 1 / 12),
+        # a tie: y ranks (1.5, 1.5, 3) against (1, 2, 3); pairings give sum x_c y_c of
+        # +-1.5 (4 of 6) or 0 (2 of 6): p = 4/6
+        ([1, 2, 3], [1, 1, 2], "spearman", 1.5 / 3**0.5, 2 / 3),
+        # point-biserial, n = 6, three 1s: only 2 of the C(6, 3) = 20 splits are as extreme
+        ([0, 1, 2, 3, 4, 5], [0, 0, 0, 1, 1, 1], "pearson", 0.8783100656536799, 0.1),
+    ],
+)
+def test_exact_permutation_p_values_of_hand_computable_cases(x, y, method, rho, p):
+    from fahv_analysis.montecarlo.statistics import correlation_test
+
+    r, pval, how = correlation_test(np.array(x, float), np.array(y, float), method)
+    assert r == pytest.approx(rho) and pval == pytest.approx(p) and how.startswith("exact")
+
+
+def test_permutation_p_value_is_never_zero_and_t_only_for_large_n():
+    from scipy import stats
+
+    from fahv_analysis.montecarlo.statistics import N_PERMUTATIONS, correlation_test
+
+    x = np.arange(20.0)
+    r, p, how = correlation_test(x, x**3)  # no random pairing reaches rho = 1 (p ~ 2/20!)
+    assert r == 1.0 and p == pytest.approx(1 / (N_PERMUTATIONS + 1)) and "permutation" in how
+    rng = np.random.default_rng(5)
+    x = rng.uniform(size=40)
+    y = x + rng.normal(size=40)
+    assert correlation_test(x, y)[1] == correlation_test(x, y)[1]  # seeded: reproducible
+    assert correlation_test(x, y)[1] == pytest.approx(stats.spearmanr(x, y).pvalue, abs=0.02)
+    x = rng.uniform(size=600)
+    y = x + rng.normal(size=600)
+    r, p, how = correlation_test(x, y)
+    assert how.startswith("t-approximation")
+    ref = stats.spearmanr(x, y)
+    assert r == pytest.approx(ref.statistic) and p == pytest.approx(ref.pvalue)
+
+
+def test_three_runs_are_not_significant():
+    rows = _rows(3, seed=2)
+    corr = rank_correlations(rows)
+    assert corr and all(e["p_value"] >= 1 / 3 - 1e-12 for e in corr)
+    assert all(e["p_method"] == "exact permutation (6 pairings)" for e in corr)
+    assert any(abs(e["rho"]) == pytest.approx(1.0) for e in corr)
+    from fahv_analysis.montecarlo.summary import summary_lines
+
+    spec = {"scenario": 1, "case": "I", "gains": "paper", "seed": 0, "horizon": 1.0, "step": 2e-3}
+    text = " ".join(summary_lines(campaign_statistics(rows), spec))
+    assert "No rank correlation of an uncertain coefficient is significant" in text

@@ -243,3 +243,76 @@ def test_with_values_validates(params):
         params.with_values({"mass.m": -1.0})
     with pytest.raises(KeyError):
         params.with_values({"mass.weight": 1.0})
+
+
+# ---- malformed files and values of issue 12 (section 4) ---------------------------------
+
+
+@pytest.mark.parametrize("value", [9 * int("1" * 400), -(10**400), 10**309])
+def test_an_integer_beyond_the_float_range_is_named(tmp_path, value):
+    doc = _doc()
+    doc["mass"]["m"]["value"] = value
+    msg = _expect(tmp_path, doc, "mass.m", r"too large \(beyond the float range")
+    assert "digits)" in msg and len(msg) < 200  # the value is shortened, not printed whole
+
+
+def test_a_utf8_byte_order_mark_is_accepted(tmp_path, params):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + shipped_parameter_file().read_bytes())
+    assert load_parameters(path).mass == params.mass
+
+
+@pytest.mark.parametrize(
+    "encoding, problem",
+    [("latin-1", r"not UTF-8 text \(byte 0xe9 at offset \d+"), ("utf-16", "the file is UTF-16")],
+)
+def test_a_file_that_is_not_utf8_is_named(tmp_path, encoding, problem):
+    text = shipped_parameter_file().read_text(encoding="utf-8")
+    path = tmp_path / "other.toml"
+    text = text.replace('description = "', 'description = "caf\u00e9 ', 1)
+    path.write_bytes(text.encode(encoding))
+    with pytest.raises(ParameterFileError) as info:
+        load_parameters(path)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: ") and re.search(problem, msg) and "\n" not in msg
+
+
+def test_a_directory_or_a_device_is_not_a_parameter_file(tmp_path):
+    with pytest.raises(ParameterFileError, match="is a directory"):
+        load_parameters(tmp_path)
+    with pytest.raises(ParameterFileError, match="not a regular file"):
+        load_parameters("/dev/null")
+
+
+def test_network_sizes_have_an_upper_bound_with_the_reason(tmp_path, gains):
+    import time
+
+    from fahv_analysis.params.gains import MAX_CENTRES, dump_gains, gains_to_mapping, load_gains
+
+    for key, value, limit in (
+        ("centres_V", 1e9, "at most 1000"),
+        ("centres_V", 1001, "at most 1000"),
+        ("grid_gamma_alpha", 32, "at most 31"),
+        ("grid_gamma_alpha_Q", 11, "at most 10"),
+    ):
+        doc = gains_to_mapping(gains)
+        doc["networks"][key]["value"] = value
+        path = _write(tmp_path, doc, "gains.toml")
+        t0 = time.perf_counter()
+        with pytest.raises(ParameterFileError) as info:
+            load_gains(path)
+        assert time.perf_counter() - t0 < 5.0  # refused at once, nothing allocated
+        msg = str(info.value)
+        assert f"networks.{key}" in msg and limit in msg and f"{MAX_CENTRES} centres" in msg
+        with pytest.raises(ParameterFileError, match=limit):
+            gains.with_values({f"networks.{key}": value})
+    # the largest sizes themselves are accepted
+    big = gains.with_values({"networks.centres_V": 1000.0, "networks.grid_gamma_alpha_Q": 10.0})
+    assert load_gains(dump_gains(big, tmp_path / "ok.toml")).networks == big.networks
+
+
+def test_a_gain_set_name_that_is_neither_shipped_nor_a_file():
+    from fahv_analysis.params.gains import load_gains
+
+    with pytest.raises(ParameterFileError, match="'?tuned'?: not a shipped gain set"):
+        load_gains("tuned")

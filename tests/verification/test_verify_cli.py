@@ -81,12 +81,11 @@ def test_recheck_exit_codes(verify_run, tmp_path, capsys):
 
 
 def test_bad_arguments(capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["verify", "--peaks", "z_V"])
-    assert info.value.code == 2
-    with pytest.raises(SystemExit) as info:
-        main(["verify", "--eta-bounds", "a,b"])
-    assert info.value.code == 2
+    # more cases (unknown peak names, wrong lengths, nothing written) in tests/test_cli_bad_input.py
+    assert main(["verify", "--peaks", "z_V"]) == 2
+    assert "--peaks" in capsys.readouterr().err
+    assert main(["verify", "--eta-bounds", "a,b"]) == 2
+    assert "--eta-bounds" in capsys.readouterr().err
 
 
 def test_grid_points_that_do_not_trim_are_reported(params, gains):
