@@ -82,6 +82,9 @@ MAX_RBF_BASIS_VALUES = 200_000_000
 #: the most evaluations of a worst-case search (and samples before it)
 MAX_EVALS = 10_000
 _EVALS_REASON = "each evaluation is a simulation or a margin analysis"
+#: the largest bound given to fahv verify (--c-alpha, --c-Q, --eta-bounds, --peaks)
+MAX_BOUND = 1e100
+_BOUND_REASON = "the bounds square it; beyond 1e100 that overflows the float range"
 #: names of --peaks
 PEAK_NAMES = ("z_V", "z_h", "S_gamma")
 
@@ -120,9 +123,11 @@ def _number_type(
     unit: str = "",
     *,
     upper: float | None = None,
+    reason: str = "",
 ) -> Callable[[str], float]:
     """An argparse type: a finite float, ``condition`` one of ``finite``, ``positive``
-    (> 0), ``nonnegative`` (>= 0) or ``angle`` (|x| < pi/2); ``upper`` an inclusive bound."""
+    (> 0), ``nonnegative`` (>= 0) or ``angle`` (|x| < pi/2); ``upper`` an inclusive bound
+    (``reason`` says why)."""
     checks = {
         "finite": (lambda v: True, "a finite number"),
         "positive": (lambda v: v > 0, "a finite number > 0"),
@@ -137,7 +142,10 @@ def _number_type(
         if not math.isfinite(value) or not test(value):
             raise argparse.ArgumentTypeError(f"expected {what}{suffix}, got {text!r}")
         if upper is not None and value > upper:
-            raise argparse.ArgumentTypeError(f"{text!r} is too large: at most {upper:g}{suffix}")
+            why = f" ({reason})" if reason else ""
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is too large: at most {upper:g}{suffix}{why}"
+            )
         return value
 
     parse.__name__ = condition
@@ -283,6 +291,10 @@ def _eta_bounds(text: str) -> list[float]:
         )
     if not all(math.isfinite(v) and v >= 0 for v in vals):
         raise argparse.ArgumentTypeError(f"bounds must be finite and >= 0, got {text!r}")
+    if max(vals) > MAX_BOUND:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is too large: bounds at most {MAX_BOUND:g} ({_BOUND_REASON})"
+        )
     return vals
 
 
@@ -304,9 +316,9 @@ def _peaks(text: str) -> dict[str, float]:
             out[name] = float(value)
         except ValueError:
             raise argparse.ArgumentTypeError(f"peak {name!r}: {value!r} is not a number") from None
-        if not (math.isfinite(out[name]) and out[name] >= 0):
+        if not (math.isfinite(out[name]) and 0 <= out[name] <= MAX_BOUND):
             raise argparse.ArgumentTypeError(
-                f"peak {name!r}: expected a finite number >= 0, got {value!r}"
+                f"peak {name!r}: expected a finite number from 0 to {MAX_BOUND:g}, got {value!r}"
             )
     return out
 
@@ -1456,13 +1468,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--c-alpha",
-        type=_number_type("nonnegative", "rad/s^2"),
+        type=_number_type("nonnegative", "rad/s^2", upper=MAX_BOUND, reason=_BOUND_REASON),
         default=None,
         help="bound of |d alpha_d_bar/dt| [rad/s^2]",
     )
     p.add_argument(
         "--c-Q",
-        type=_number_type("nonnegative", "rad/s^3"),
+        type=_number_type("nonnegative", "rad/s^3", upper=MAX_BOUND, reason=_BOUND_REASON),
         default=None,
         help="bound of |d Q_d_bar/dt| [rad/s^3]",
     )

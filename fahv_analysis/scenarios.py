@@ -254,13 +254,13 @@ class RunSpec:
             if name != "sigma0" and not v > 0:
                 raise BadInput(f"{name} must be > 0 s, got {v!r}")
         horizon = scenarios[self.scenario].horizon if self.horizon is None else self.horizon
-        if self.engine == "fast" and horizon / self.step > MAX_STEPS:
+        if self.engine == "fast" and horizon / self.step > MAX_STEPS * (1 + 1e-9):
             raise BadInput(
                 f"horizon / step = {horizon:g} s / {self.step:g} s = {horizon / self.step:.3g} "
                 f"steps is too many: at most {MAX_STEPS:.0e} (about 20 us each: more than half "
                 "an hour per run)"
             )
-        if horizon / self.dt_out > MAX_OUTPUT_SAMPLES:
+        if horizon / self.dt_out > MAX_OUTPUT_SAMPLES * (1 + 1e-9):
             raise BadInput(
                 f"horizon / dt_out = {horizon:g} s / {self.dt_out:g} s = "
                 f"{horizon / self.dt_out:.3g} output samples is too many: at most "

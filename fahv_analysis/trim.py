@@ -288,9 +288,13 @@ def _results(params, V, h, gamma, z, r, iters, converged, tol) -> list[TrimResul
         rn = float(np.max(np.abs(r[i])))
         if not converged[i] and not (np.isfinite(qbar[i]) and qbar[i] > 0):
             violation = "qbar"
+            why = (
+                "no dynamic pressure: no aerodynamic force can balance the weight"
+                if qbar[i] == 0
+                else "the dynamic pressure is not finite: far outside the model's range"
+            )
             reason = (
-                f"no trim: qbar = {qbar[i]:.3g} psf at V = {V[i]:g} ft/s, h = {h[i]:g} ft "
-                "(no dynamic pressure: no aerodynamic force can balance the weight)"
+                f"no trim: qbar = {qbar[i]:.3g} psf at V = {V[i]:g} ft/s, h = {h[i]:g} ft ({why})"
             )
         elif not converged[i] and not np.isfinite(rn):
             violation = "no_convergence"

@@ -150,6 +150,9 @@ BAD_INPUT = [
     ("verify --peaks z_V=1,z_V=2 --out {O}", ["--peaks", "'z_V'", "twice"]),
     ("verify --c-alpha -1 --out {O}", ["--c-alpha", "'-1'"]),
     ("verify --c-Q inf --out {O}", ["--c-Q", "'inf'"]),
+    ("verify --c-alpha 1e300 --out {O}", ["--c-alpha", "'1e300'", "at most 1e+100"]),
+    ("verify --eta-bounds 1e300,1,1 --out {O}", ["--eta-bounds", "at most 1e+100"]),
+    ("verify --peaks z_h=1e300 --out {O}", ["--peaks", "'z_h'", "'1e300'"]),
     ("verify --rbf-samples 0 --out {O}", ["--rbf-samples", "'0'"]),
     ("verify --rbf-samples 1000000000 --out {O}", ["--rbf-samples", "1000000000", "at most"]),
     ("verify --grid 1000x1000 --out {O}", ["--grid", "at most 2500"]),
@@ -348,6 +351,7 @@ def untrimmable(tmp_path_factory) -> dict[str, Path]:
 
 ANSWERS_NO = [
     ("trim --V 7846 --h 1e9", "qbar = 0 psf"),
+    ("trim --V 1e300 --h 85000", "qbar = inf psf"),
     ("envelope --grid 2x2 --gamma 0.5 --out {O}", "no point of the 2 x 2 grid is trimmable"),
     ("diagram --format dot --params {no_air} --out {O}", "nominal trim failed"),
     ("simulate --scenario 1 --case I --horizon 1 --params {limit} --out {O}", "Table-2 trim"),

@@ -216,11 +216,15 @@ def test_a_directory_of_another_campaign_is_refused(tmp_path, params):
         ("runs", 0, "runs must be a positive integer"),
         ("seed", -1, "seed must be an integer >= 0"),
         ("scenario", 9, "unknown scenario 9"),
-        ("step", float("nan"), "step must be finite"),
-        ("horizon", -1.0, "horizon must be finite"),
+        ("step", float("nan"), "step must be a finite number, got nan"),
+        ("horizon", -1.0, "horizon must be > 0 s, got -1.0"),
         ("design", "pid", "unknown design 'pid'"),
+        ("runs", 10**7, "runs = 10000000 is too many: at most 1000000"),
+        ("step", 1e-9, "steps is too many"),
     ],
 )
 def test_bad_campaign_specs_are_named(field, value, match):
-    with pytest.raises(ValueError, match=match):
+    from fahv_analysis.errors import BadInput
+
+    with pytest.raises(BadInput, match=match):  # a ValueError: exit code 2 in fahv
         CampaignSpec(**{field: value})
