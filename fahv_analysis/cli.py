@@ -672,7 +672,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             )
             for g in gain_sets
         ]
-    _validate_specs(specs, scenarios)
+    _validate_specs(specs + (half_step_specs(specs) if args.convergence else []), scenarios)
     _out_path(args, "simulate")
     _check_nominal_trim(params)
     out = _out(args, "simulate")

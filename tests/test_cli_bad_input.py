@@ -117,6 +117,7 @@ BAD_INPUT = [
     ("simulate --scenario 1 --case I --step 0 --out {O}", ["--step", "'0'"]),
     ("simulate --scenario 1 --case I --step 1e-12 --out {O}", ["--step", "1e-12", "steps"]),
     ("simulate --scenario 1 --case I --dt-out 1e-9 --out {O}", ["--dt-out", "1e-09", "samples"]),
+    ("simulate --scenario 1 --case I --step 4e-6 --convergence --out {O}", ["--step", "2e-06"]),
     ("simulate --scenario 1 --case I --sigma0 inf --out {O}", ["--sigma0", "'inf'"]),
     ("simulate --scenario 1 --case I --workers 0 --out {O}", ["--workers", "'0'"]),
     ("simulate --scenario 1 --case I --workers -2 --out {O}", ["--workers", "'-2'"]),

@@ -198,8 +198,9 @@ def rank_correlations(
     rows: Sequence[dict[str, Any]], outcomes: Sequence[str] | None = None
 ) -> list[dict[str, Any]]:
     """Spearman rank correlation of each s_k with each outcome, and the correlation of s_k
-    with departure (0/1). One entry per (coefficient, outcome), sorted by |rho|, largest
-    first. Outcomes constant over the runs give no entry.
+    with departure (0/1), each with its p-value (:func:`correlation_tests`: exact or
+    permutation p-values for n <= 500). One entry per (coefficient, outcome), sorted by
+    |rho|, largest first. Outcomes or coefficients constant over the runs give no entry.
 
     Parameters
     ----------
@@ -225,6 +226,8 @@ def rank_correlations(
                 continue
             Xk = S[ok]
             varying = [j for j in range(len(UNCERTAIN_KEYS)) if np.ptp(Xk[:, j]) > 0]
+            if not varying:  # every direction constant (e.g. explicit-direction runs)
+                continue
             tests = correlation_tests(Xk[:, varying], y[ok], method.split(" ")[0])
             for j, (rho, pval, p_method) in zip(varying, tests, strict=True):
                 key = UNCERTAIN_KEYS[j]

@@ -30,39 +30,51 @@ from .schema import (
 SHIPPED_GAINS = ("paper", "retuned")
 
 
+#: the largest value of a controller gain, band or adaptation rate (velocity, altitude)
+MAX_GAIN = 1e6
+_GAIN_REASON = (
+    "Table 4's values are below 100; much larger ones make the closed loop too stiff to "
+    "integrate (k_V = 1e12 does not finish a 0.5-s run)"
+)
+
+
+def _gain(unit: str, check: str | None = None, doc: str = "") -> Any:
+    return _scalar(unit, check, doc, upper=MAX_GAIN, upper_reason=_GAIN_REASON)
+
+
 @dataclass(frozen=True, slots=True)
 class VelocityGains:
     """Velocity controller (31)-(33) and its auxiliary systems (30), (32)."""
 
-    k_V: float = _scalar("1/s", _POSITIVE, "velocity error gain")
-    b_V: float = _scalar("-", _POSITIVE, "leakage of the weight update (33)")
-    Gamma_V: float = _scalar("-", _POSITIVE, "adaptation gain, Gamma_V = Gamma_V I")
-    k_sigma_phi: float = _scalar("1/s", _POSITIVE, "auxiliary system gain (30)")
-    k_xi_phi: float = _scalar("1/s", _POSITIVE, "xi_phi decay gain (32)")
-    psi_V: float = _scalar("ft/s", _POSITIVE, "dead band of xi_phi (32)")
-    psi_phi: float = _scalar("-", _POSITIVE, "band of sigma_phi (30)")
+    k_V: float = _gain("1/s", _POSITIVE, "velocity error gain")
+    b_V: float = _gain("-", _POSITIVE, "leakage of the weight update (33)")
+    Gamma_V: float = _gain("-", _POSITIVE, "adaptation gain, Gamma_V = Gamma_V I")
+    k_sigma_phi: float = _gain("1/s", _POSITIVE, "auxiliary system gain (30)")
+    k_xi_phi: float = _gain("1/s", _POSITIVE, "xi_phi decay gain (32)")
+    psi_V: float = _gain("ft/s", _POSITIVE, "dead band of xi_phi (32)")
+    psi_phi: float = _gain("-", _POSITIVE, "band of sigma_phi (30)")
 
 
 @dataclass(frozen=True, slots=True)
 class AltitudeGains:
     """Guidance (37), DSC steps (47), (57), (68), filters (52), (62), MLP law (70)."""
 
-    k_h: float = _scalar("1/s", _POSITIVE, "altitude error gain (37)")
-    k_gamma: float = _scalar("1/s", _POSITIVE, "FPA step gain (47)")
-    a_gamma: float = _scalar("-", _POSITIVE, "FPA step Young parameter (47)")
-    k_alpha: float = _scalar("1/s", _POSITIVE, "AOA step gain (57)")
-    a_alpha: float = _scalar("-", _POSITIVE, "AOA step Young parameter (57)")
-    k_Q: float = _scalar("1/s", _POSITIVE, "pitch step gain (68)")
-    a_Q: float = _scalar("-", _POSITIVE, "pitch step Young parameter (68)")
-    tau_alpha: float = _scalar("s", _POSITIVE, "alpha_d filter time constant (52)")
-    tau_Q: float = _scalar("s", _POSITIVE, "Q_d filter time constant (62)")
-    tau_gamma: float = _scalar("s", _POSITIVE, "gamma_d-dot command filter (SPEC 4 item 3)")
-    lambda_mlp: float = _scalar("-", _POSITIVE, "MLP adaptation gain lambda (70)")
-    vartheta: float = _scalar("-", _POSITIVE, "MLP leakage (70)")
-    k_xi_delta_e: float = _scalar("1/s", _POSITIVE, "xi_delta_e decay gain (69)")
-    k_sigma_delta_e: float = _scalar("1/s", _POSITIVE, "auxiliary system gain (67)")
-    psi_Q: float = _scalar("rad/s", _POSITIVE, "dead band of xi_delta_e (69)")
-    psi_delta_e: float = _scalar("-", _POSITIVE, "band of sigma_delta_e (67)")
+    k_h: float = _gain("1/s", _POSITIVE, "altitude error gain (37)")
+    k_gamma: float = _gain("1/s", _POSITIVE, "FPA step gain (47)")
+    a_gamma: float = _gain("-", _POSITIVE, "FPA step Young parameter (47)")
+    k_alpha: float = _gain("1/s", _POSITIVE, "AOA step gain (57)")
+    a_alpha: float = _gain("-", _POSITIVE, "AOA step Young parameter (57)")
+    k_Q: float = _gain("1/s", _POSITIVE, "pitch step gain (68)")
+    a_Q: float = _gain("-", _POSITIVE, "pitch step Young parameter (68)")
+    tau_alpha: float = _gain("s", _POSITIVE, "alpha_d filter time constant (52)")
+    tau_Q: float = _gain("s", _POSITIVE, "Q_d filter time constant (62)")
+    tau_gamma: float = _gain("s", _POSITIVE, "gamma_d-dot command filter (SPEC 4 item 3)")
+    lambda_mlp: float = _gain("-", _POSITIVE, "MLP adaptation gain lambda (70)")
+    vartheta: float = _gain("-", _POSITIVE, "MLP leakage (70)")
+    k_xi_delta_e: float = _gain("1/s", _POSITIVE, "xi_delta_e decay gain (69)")
+    k_sigma_delta_e: float = _gain("1/s", _POSITIVE, "auxiliary system gain (67)")
+    psi_Q: float = _gain("rad/s", _POSITIVE, "dead band of xi_delta_e (69)")
+    psi_delta_e: float = _gain("-", _POSITIVE, "band of sigma_delta_e (67)")
 
 
 #: the largest number of centres of one RBF network (see :class:`NetworkConfig`)

@@ -316,3 +316,13 @@ def test_a_gain_set_name_that_is_neither_shipped_nor_a_file():
 
     with pytest.raises(ParameterFileError, match="'?tuned'?: not a shipped gain set"):
         load_gains("tuned")
+
+
+def test_gains_have_an_upper_bound_with_the_reason(gains):
+    from fahv_analysis.params.gains import MAX_GAIN
+
+    # k_V = 1e12 made a 0.5-s fast-engine run never finish (seen in the issue-12 sweep)
+    for key in ("velocity.k_V", "altitude.k_Q", "altitude.lambda_mlp"):
+        with pytest.raises(ParameterFileError, match=r"at most 1e\+06 \(Table 4"):
+            gains.with_values({key: 1e12})
+        assert gains.with_values({key: MAX_GAIN}).get(key) == MAX_GAIN
