@@ -245,6 +245,13 @@ def _output_dir(text: str) -> Path:
 def check_output_dir(path: Path, option: str = "--out") -> None:
     """Check that ``path`` is a writable directory or can be created, without creating it.
 
+    Parameters
+    ----------
+    path : Path
+        The output directory.
+    option : str
+        The option (or description) named in the message; empty inside an argparse type.
+
     Raises
     ------
     argparse.ArgumentTypeError

@@ -38,6 +38,13 @@ def short_value(value: object, limit: int = 40) -> str:
     """``repr(value)`` cut to ``limit`` characters (for one-line messages).
 
     A 400-digit integer becomes ``99999999999999999999... (400 digits)``.
+
+    Parameters
+    ----------
+    value : object
+        The offending value.
+    limit : int
+        The longest text returned, in characters.
     """
     if isinstance(value, int) and not isinstance(value, bool):
         text = str(value)

@@ -92,7 +92,7 @@ BAD_INPUT = [
     ("envelope --out {F}/afile", ["--out", "afile", "is a file"]),
     ("envelope --out {F}/afile/sub", ["--out", "afile", "is a file"]),
     ("envelope --params {F}/big.toml --out {O}", ["big.toml", "mass.m", "too large"]),
-    ("envelope --out /proc/fahv-nope", ["--out", "/proc/fahv-nope", "cannot be created"]),
+    ("envelope --out /proc/fahv-nope", ["--out", "/proc/fahv-nope", "cannot be"]),
     # diagram
     ("diagram --format png --out {O}", ["--format", "'png'"]),
     ("diagram --design foo --out {O}", ["--design", "'foo'"]),

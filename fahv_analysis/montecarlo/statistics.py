@@ -160,7 +160,15 @@ def correlation_tests(
 def correlation_test(
     x: np.ndarray, y: np.ndarray, method: str = "spearman"
 ) -> tuple[float, float, str]:
-    """``(rho, p_value, p_method)`` of one pair of samples (:func:`correlation_tests`)."""
+    """``(rho, p_value, p_method)`` of one pair of samples (:func:`correlation_tests`).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        Paired samples, n >= 3, finite, neither constant.
+    method : {"spearman", "pearson"}
+        Rank or linear correlation.
+    """
     return correlation_tests(np.asarray(x, dtype=float)[:, None], y, method)[0]
 
 
