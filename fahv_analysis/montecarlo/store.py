@@ -25,6 +25,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from ..errors import BadInput
 from ..io import ensure_dir, to_jsonable, write_csv, write_json
 from .campaign import LEADING_COLUMNS, SAMPLE_PREFIX, TIMING_COLUMNS, CampaignSpec
 
@@ -70,8 +71,9 @@ class CampaignStore:
 
         Raises
         ------
-        ValueError
-            When the directory holds a different campaign (other inputs), naming the file.
+        BadInput
+            (a ``ValueError``) when the directory holds a different campaign (other inputs)
+            or an unreadable header, naming the file.
         """
         directory = ensure_dir(out)
         header = directory / "campaign.json"
@@ -80,7 +82,7 @@ class CampaignStore:
             try:
                 doc = json.loads(header.read_text())
             except (OSError, json.JSONDecodeError) as exc:
-                raise ValueError(f"{header}: unreadable campaign header ({exc})") from exc
+                raise BadInput(f"{header}: unreadable campaign header ({exc})") from exc
             same_inputs = inputs_key is not None and doc.get("inputs_key") == inputs_key
             if doc.get("key") != key and same_inputs:
                 # the same campaign made by other code: never resume its rows
@@ -90,7 +92,7 @@ class CampaignStore:
                     os.replace(old, stale)
                 doc = {"key": key, "spec": {"runs": 0}}
             if doc.get("key") != key:
-                raise ValueError(
+                raise BadInput(
                     f"{header}: this directory holds a different campaign (scenario "
                     f"{doc.get('spec', {}).get('scenario')}, case {doc.get('spec', {}).get('case')}"
                     f", seed {doc.get('spec', {}).get('seed')}, gains "

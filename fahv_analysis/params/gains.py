@@ -8,7 +8,6 @@ vehicle parameter files (:mod:`fahv_analysis.params.loader`).
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -16,7 +15,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .loader import parameters_to_mapping, read_document
+from .loader import parameters_to_mapping, read_document, read_toml_file
 from .schema import (
     _NONNEGATIVE,
     _POSITIVE,
@@ -31,49 +30,87 @@ from .schema import (
 SHIPPED_GAINS = ("paper", "retuned")
 
 
+#: the largest value of a controller gain, band or adaptation rate (velocity, altitude)
+MAX_GAIN = 1e6
+_GAIN_REASON = (
+    "Table 4's values are below 100; much larger ones make the closed loop too stiff to "
+    "integrate (k_V = 1e12 does not finish a 0.5-s run)"
+)
+
+
+def _gain(unit: str, check: str | None = None, doc: str = "") -> Any:
+    return _scalar(unit, check, doc, upper=MAX_GAIN, upper_reason=_GAIN_REASON)
+
+
 @dataclass(frozen=True, slots=True)
 class VelocityGains:
     """Velocity controller (31)-(33) and its auxiliary systems (30), (32)."""
 
-    k_V: float = _scalar("1/s", _POSITIVE, "velocity error gain")
-    b_V: float = _scalar("-", _POSITIVE, "leakage of the weight update (33)")
-    Gamma_V: float = _scalar("-", _POSITIVE, "adaptation gain, Gamma_V = Gamma_V I")
-    k_sigma_phi: float = _scalar("1/s", _POSITIVE, "auxiliary system gain (30)")
-    k_xi_phi: float = _scalar("1/s", _POSITIVE, "xi_phi decay gain (32)")
-    psi_V: float = _scalar("ft/s", _POSITIVE, "dead band of xi_phi (32)")
-    psi_phi: float = _scalar("-", _POSITIVE, "band of sigma_phi (30)")
+    k_V: float = _gain("1/s", _POSITIVE, "velocity error gain")
+    b_V: float = _gain("-", _POSITIVE, "leakage of the weight update (33)")
+    Gamma_V: float = _gain("-", _POSITIVE, "adaptation gain, Gamma_V = Gamma_V I")
+    k_sigma_phi: float = _gain("1/s", _POSITIVE, "auxiliary system gain (30)")
+    k_xi_phi: float = _gain("1/s", _POSITIVE, "xi_phi decay gain (32)")
+    psi_V: float = _gain("ft/s", _POSITIVE, "dead band of xi_phi (32)")
+    psi_phi: float = _gain("-", _POSITIVE, "band of sigma_phi (30)")
 
 
 @dataclass(frozen=True, slots=True)
 class AltitudeGains:
     """Guidance (37), DSC steps (47), (57), (68), filters (52), (62), MLP law (70)."""
 
-    k_h: float = _scalar("1/s", _POSITIVE, "altitude error gain (37)")
-    k_gamma: float = _scalar("1/s", _POSITIVE, "FPA step gain (47)")
-    a_gamma: float = _scalar("-", _POSITIVE, "FPA step Young parameter (47)")
-    k_alpha: float = _scalar("1/s", _POSITIVE, "AOA step gain (57)")
-    a_alpha: float = _scalar("-", _POSITIVE, "AOA step Young parameter (57)")
-    k_Q: float = _scalar("1/s", _POSITIVE, "pitch step gain (68)")
-    a_Q: float = _scalar("-", _POSITIVE, "pitch step Young parameter (68)")
-    tau_alpha: float = _scalar("s", _POSITIVE, "alpha_d filter time constant (52)")
-    tau_Q: float = _scalar("s", _POSITIVE, "Q_d filter time constant (62)")
-    tau_gamma: float = _scalar("s", _POSITIVE, "gamma_d-dot command filter (SPEC 4 item 3)")
-    lambda_mlp: float = _scalar("-", _POSITIVE, "MLP adaptation gain lambda (70)")
-    vartheta: float = _scalar("-", _POSITIVE, "MLP leakage (70)")
-    k_xi_delta_e: float = _scalar("1/s", _POSITIVE, "xi_delta_e decay gain (69)")
-    k_sigma_delta_e: float = _scalar("1/s", _POSITIVE, "auxiliary system gain (67)")
-    psi_Q: float = _scalar("rad/s", _POSITIVE, "dead band of xi_delta_e (69)")
-    psi_delta_e: float = _scalar("-", _POSITIVE, "band of sigma_delta_e (67)")
+    k_h: float = _gain("1/s", _POSITIVE, "altitude error gain (37)")
+    k_gamma: float = _gain("1/s", _POSITIVE, "FPA step gain (47)")
+    a_gamma: float = _gain("-", _POSITIVE, "FPA step Young parameter (47)")
+    k_alpha: float = _gain("1/s", _POSITIVE, "AOA step gain (57)")
+    a_alpha: float = _gain("-", _POSITIVE, "AOA step Young parameter (57)")
+    k_Q: float = _gain("1/s", _POSITIVE, "pitch step gain (68)")
+    a_Q: float = _gain("-", _POSITIVE, "pitch step Young parameter (68)")
+    tau_alpha: float = _gain("s", _POSITIVE, "alpha_d filter time constant (52)")
+    tau_Q: float = _gain("s", _POSITIVE, "Q_d filter time constant (62)")
+    tau_gamma: float = _gain("s", _POSITIVE, "gamma_d-dot command filter (SPEC 4 item 3)")
+    lambda_mlp: float = _gain("-", _POSITIVE, "MLP adaptation gain lambda (70)")
+    vartheta: float = _gain("-", _POSITIVE, "MLP leakage (70)")
+    k_xi_delta_e: float = _gain("1/s", _POSITIVE, "xi_delta_e decay gain (69)")
+    k_sigma_delta_e: float = _gain("1/s", _POSITIVE, "auxiliary system gain (67)")
+    psi_Q: float = _gain("rad/s", _POSITIVE, "dead band of xi_delta_e (69)")
+    psi_delta_e: float = _gain("-", _POSITIVE, "band of sigma_delta_e (67)")
+
+
+#: the largest number of centres of one RBF network (see :class:`NetworkConfig`)
+MAX_CENTRES = 1000
+_SIZE_REASON = (
+    f"a network has at most {MAX_CENTRES} centres: each is evaluated at every step, and "
+    "fahv verify fits a samples x centres matrix, 1.6 GB at 200000 samples"
+)
 
 
 @dataclass(frozen=True, slots=True)
 class NetworkConfig:
     """RBF networks (23): Gaussian centres on uniform grids over [-1, 1] of the inputs
-    normalised over Table 1, widths in normalised units."""
+    normalised over Table 1, widths in normalised units.
 
-    centres_V: float = _scalar("-", _POSITIVE_INTEGER, "centres of xi_V(V)")
-    grid_gamma_alpha: float = _scalar("-", _POSITIVE_INTEGER, "per-axis grid of xi_gamma")
-    grid_gamma_alpha_Q: float = _scalar("-", _POSITIVE_INTEGER, "per-axis grid of xi_alpha, xi_Q")
+    Sizes are bounded so that no network has more than :data:`MAX_CENTRES` centres
+    (``centres_V``, ``grid_gamma_alpha``^2, ``grid_gamma_alpha_Q``^3).
+    """
+
+    centres_V: float = _scalar(
+        "-", _POSITIVE_INTEGER, "centres of xi_V(V)", upper=MAX_CENTRES, upper_reason=_SIZE_REASON
+    )
+    grid_gamma_alpha: float = _scalar(
+        "-",
+        _POSITIVE_INTEGER,
+        "per-axis grid of xi_gamma (grid^2 centres)",
+        upper=int(MAX_CENTRES**0.5),
+        upper_reason=_SIZE_REASON,
+    )
+    grid_gamma_alpha_Q: float = _scalar(
+        "-",
+        _POSITIVE_INTEGER,
+        "per-axis grid of xi_alpha, xi_Q (grid^3 centres)",
+        upper=round(MAX_CENTRES ** (1 / 3)),
+        upper_reason=_SIZE_REASON,
+    )
     width_V: float = _scalar("-", _POSITIVE)
     width_gamma: float = _scalar("-", _POSITIVE)
     width_alpha: float = _scalar("-", _POSITIVE)
@@ -143,16 +180,11 @@ def load_gains(name_or_path: str | Path = "paper") -> GainSet:
     path = Path(name_or_path)
     if text_name in SHIPPED_GAINS and not path.is_file():
         path = shipped_gain_file(text_name)
-    where = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterFileError(f"{where}: cannot read file: {exc.strerror or exc}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterFileError(f"{where}: not valid TOML: {exc}") from exc
-    return gains_from_mapping(data, where)
+    elif not path.exists() and not path.suffix:
+        raise ParameterFileError(
+            f"{text_name}: not a shipped gain set ({', '.join(SHIPPED_GAINS)}) and no such file"
+        )
+    return gains_from_mapping(read_toml_file(path), str(path))
 
 
 def gains_from_mapping(data: Mapping[str, Any], where: str = "<memory>") -> GainSet:
