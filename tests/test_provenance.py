@@ -211,7 +211,7 @@ def test_cli_trim_and_envelope_record_provenance(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["provenance"]["code_fingerprint"] == code_fingerprint()
     assert doc["provenance"]["parameters"]["source"].startswith("shipped default")
-    assert main(["envelope", "--grid", "2x2", "--out", str(tmp_path)]) == 0
+    assert main(["envelope", "--grid", "3x3", "--out", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "envelope_summary.json").read_text())
     assert (
         summary["provenance"]["parameters"]["sha256"] == doc["provenance"]["parameters"]["sha256"]
