@@ -14,7 +14,18 @@ STUDIES = {
     "scenarios": ("run_scenarios", {"run_batch", "step_convergence", "claims_inputs"}),
     "errata": ("run_errata", {"design_comparison", "e13_demonstration", "run_batch"}),
     "margins": ("envelope_margins", {"trim_envelope", "run_tasks"}),
-    "verification grid": ("verify_grid", {"grid_point_models", "lyapunov_regions"}),
+    "verification": (
+        "run_verification",
+        {
+            "verify_grid",
+            "verify_nominal",
+            "default_rbf_errors",
+            "write_certificate",
+            "lyapunov_document",
+            "ellipsoid_document",
+            "region_map_figure",
+        },
+    ),
     "montecarlo": ("run_campaign", {"evaluate_run", "run_tasks"}),
 }
 #: study -> (CLI module, report module)
@@ -22,7 +33,7 @@ CALLERS = {
     "scenarios": ("fahv_analysis.cli.simulate", "fahv_analysis.report.sections.scenarios"),
     "errata": ("fahv_analysis.cli.errata", "fahv_analysis.report.sections.errata"),
     "margins": ("fahv_analysis.cli.margins", "fahv_analysis.report.sections.margins"),
-    "verification grid": ("fahv_analysis.cli.verify", "fahv_analysis.report.sections.verification"),
+    "verification": ("fahv_analysis.cli.verify", "fahv_analysis.report.sections.verification"),
     "montecarlo": ("fahv_analysis.cli.montecarlo", "fahv_analysis.report.sections.montecarlo"),
 }
 
@@ -48,3 +59,4 @@ def test_the_command_and_the_report_call_the_same_study(study):
 
 def test_the_checker_sees_a_repeated_step():
     assert "run_batch" in _called("fahv_analysis.studies.scenario_batch")
+    assert "verify_grid" in _called("fahv_analysis.studies.verification_study")

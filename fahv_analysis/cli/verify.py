@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from typing import Any
 
 from fahv_analysis.cli.common import (
     BOUND_REASON,
@@ -115,7 +114,7 @@ def _recheck(args: argparse.Namespace) -> int:
 
 def cmd_verify(args: argparse.Namespace) -> int:
     """``fahv verify``: certificates at the nominal trim (and a grid), or a recheck."""
-    from fahv_analysis.io import ensure_dir, to_jsonable, write_json
+    from fahv_analysis.io import to_jsonable
     from fahv_analysis.provenance import provenance
 
     if args.recheck is not None:
@@ -139,16 +138,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
                 f"{', '.join(given)} cannot be combined with it"
             )
         return _recheck(args)
-    from fahv_analysis.params import parameter_hash
     from fahv_analysis.simulation.scenarios import plugin_gains
-    from fahv_analysis.studies.verification_grid import verify_grid
-    from fahv_analysis.system.designs import design_label
-    from fahv_analysis.verification.certificates import (
-        ellipsoid_document,
-        lyapunov_document,
-        write_certificate,
-    )
-    from fahv_analysis.verification.pipeline import default_rbf_errors, verify_nominal
+    from fahv_analysis.studies.verification_study import run_verification
 
     params = load_params(args)
     plugin = is_plugin_design(args.design)
@@ -172,120 +163,35 @@ def cmd_verify(args: argparse.Namespace) -> int:
         if args.design == "all"
         else [args.design]
     )
-    origin = provenance(params=params, gains=gains)
-    meta_base = {
-        "params": params.name,
-        "params_hash": parameter_hash(params),
-        "provenance": origin,
-        "gains": gains.name,
-        "point": {
-            "V_ftps": params.nominal.V,
-            "h_ft": params.nominal.h,
-            "gamma_rad": params.nominal.gamma,
-        },
-    }
-    rbf = default_rbf_errors(
-        params, gains, n_validation=args.rbf_samples, corridor=args.rbf_corridor
-    )
-    write_json(rbf.summary() | {"provenance": origin}, out / "rbf_error.json")
-    summary: dict[str, Any] = {
-        "rbf_error": {
-            k: {"delta_m": f.delta_m, "w_norm": f.w_norm, "unit": f.unit}
-            for k, f in rbf.fits.items()
-        },
-        "designs": {},
-        "files": [str(out / "rbf_error.json")],
-        "provenance": origin,
-    }
-    failures = []
-    for design in designs:
-        nv = verify_nominal(
-            design,
-            params,
-            design_gains,
-            rbf,
-            flexible_deviation=args.eta_bounds,
-            c_alpha=args.c_alpha,
-            c_Q=args.c_Q,
-            peaks=args.peaks,
-        )
-        meta = meta_base | {"design": design}
-        label = design_label(design)
-        if nv.lyapunov is not None and nv.lyapunov.ok:
-            path = out / f"lyapunov_{label}_nominal.json"
-            write_certificate(
-                lyapunov_document(
-                    nv.lyapunov,
-                    meta | {"removed_states": nv.point.model.removed if nv.point.model else {}},
-                ),
-                path,
-            )
-            summary["files"].append(str(path))
-        if nv.ellipsoid is not None:
-            for ell in nv.ellipsoid.ellipsoids:
-                path = out / f"ellipsoid_{label}_nominal_{ell.optimized_for}.json"
-                write_certificate(
-                    ellipsoid_document(
-                        nv.ellipsoid,
-                        ell,
-                        meta
-                        | {"disturbance_notes": nv.disturbance.notes if nv.disturbance else []},
-                    ),
-                    path,
-                )
-                summary["files"].append(str(path))
-        summary["designs"][design] = nv.summary()
-        if not nv.ok:
-            failures.append(f"{design}: {nv.reason}")
-        if not args.json:
-            _print_nominal(nv)
-        if args.grid is not None:
-            gdir = ensure_dir(out / f"grid_{label}")
-            gv = verify_grid(
-                design,
-                params,
-                design_gains,
-                *args.grid,
-                workers=args.workers,
-                dask=args.dask,
-                store_dir=gdir,
-            )
-            files = []
-            for idx, cert in gv.certificates.items():
-                if cert.ok:
-                    pt = next(p for p in gv.models.points if p.index == idx)
-                    m = meta | {"point": {"V_ftps": pt.V, "h_ft": pt.h}, "grid_index": list(idx)}
-                    files.append(
-                        write_certificate(
-                            lyapunov_document(cert, m), gdir / f"lyapunov_{pt.name}.json"
-                        )
-                    )
-            for k, reg in enumerate(gv.regions.regions):
-                members = [list(p) for p in gv.regions.members[k]]
-                files.append(
-                    write_certificate(
-                        lyapunov_document(reg, meta | {"grid_members": members}),
-                        gdir / f"cqlf_region_{k}.json",
-                    )
-                )
-            from fahv_analysis.figures import save_figure
-            from fahv_analysis.verification.figures import region_map_figure
+    from fahv_analysis.figures import save_figure
 
-            fig = region_map_figure(
-                gv.regions,
-                f"{design}, {params.name}, gains {gains.name}",
-                {i: c.eps for i, c in gv.certificates.items() if c.ok},
-            )
-            files += save_figure(fig, gdir / "cqlf_regions")
-            write_json(gv.summary(), gdir / "grid_summary.json")
-            files.append(gdir / "grid_summary.json")
-            summary["designs"][design]["grid"] = gv.regions.summary() | {
-                "not_trimmed_or_no_model": {p.name: p.reason for p in gv.models.points if not p.ok},
-                "points_certified": sum(1 for c in gv.certificates.values() if c.ok),
-            }
-            summary["files"] += [str(f) for f in files]
-            if not args.json:
+    study = run_verification(
+        out,
+        params,
+        gains,
+        designs,
+        design_gains=design_gains,
+        origin=provenance(params=params, gains=gains),
+        rbf_samples=args.rbf_samples,
+        rbf_corridor=args.rbf_corridor,
+        flexible_deviation=args.eta_bounds,
+        c_alpha=args.c_alpha,
+        c_Q=args.c_Q,
+        peaks=args.peaks,
+        grid=args.grid,
+        workers=args.workers,
+        dask=args.dask,
+        save_figure=save_figure,
+    )
+    summary = study.summary
+    if args.json:
+        print(json.dumps(to_jsonable(summary), indent=2))
+    else:
+        for design, nv in study.nominal.items():
+            _print_nominal(nv)
+            if design in study.grids:
                 g = summary["designs"][design]["grid"]
+                gdir = study.grid_dirs[design]
                 print(
                     f"  grid {args.grid[0]}x{args.grid[1]}: "
                     f"{g['points_with_model']} points with a model, "
@@ -293,14 +199,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
                     f" ({g['points_without_model']} points without a model, reasons in "
                     f"{gdir / 'grid_summary.json'})"
                 )
-    write_json(summary, out / "verify_summary.json")
-    summary["files"].append(str(out / "verify_summary.json"))
-    if args.json:
-        print(json.dumps(to_jsonable(summary), indent=2))
-    else:
         print(f"wrote {len(summary['files'])} files under {out}")
-    if failures:
-        raise CommandFailed("; ".join(failures))
+    if study.failures:
+        raise CommandFailed("; ".join(study.failures))
     return 0
 
 

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from fahv_analysis.io import ensure_dir, write_csv, write_json
+from fahv_analysis.io import write_csv
 from fahv_analysis.params import load_parameters
 from fahv_analysis.params.gains import load_gains
 from fahv_analysis.provenance import provenance
@@ -67,8 +67,14 @@ def stage_verification(
     scenarios_dir: Path,
     workers: int = 1,
     dask: str | None = None,
+    rbf_samples: int | None = None,
+    designs: list[str] | None = None,
 ):
     """The stage function (``fn(directory) -> summary``) of this section.
+
+    The study is :func:`fahv_analysis.studies.verification_study.run_verification` (as
+    ``fahv verify --design all``, the grid for the constrained design), one directory
+    per gain set; the rows of the section's tables are read from its result.
 
     Parameters
     ----------
@@ -84,81 +90,60 @@ def stage_verification(
         Processes of the stage's study (or Dask workers).
     dask : str, optional
         ``local`` or ``tcp://HOST:PORT``: run the study on ``dask.distributed``.
+    rbf_samples : int, optional
+        Validation samples of the RBF error estimate (default 50000 for grids of at
+        most 5 V points, else 200000).
+    designs : list of str, optional
+        Designs verified at the nominal trim (default: the paper's three).
     """
 
     def fn(d: Path) -> dict[str, Any]:
         from fahv_analysis.figures import save_figure
-        from fahv_analysis.studies.verification_grid import verify_grid
+        from fahv_analysis.studies.verification_study import run_verification
         from fahv_analysis.system.closed_loop import DESIGNS
-        from fahv_analysis.verification.certificates import (
-            ellipsoid_document,
-            lyapunov_document,
-            recheck_certificate_file,
-            write_certificate,
-        )
-        from fahv_analysis.verification.figures import region_map_figure
-        from fahv_analysis.verification.pipeline import default_rbf_errors, verify_nominal
 
         params = load_parameters(params_file)
+        samples = rbf_samples or (50_000 if grid[0] <= 5 else 200_000)
         summary: dict[str, Any] = {"gains": {}}
         cert_rows, bound_rows, paper_rows, recheck_rows = [], [], [], []
         for g in gain_sets:
             gains = load_gains(g)
-            gdir = ensure_dir(d / g)
-            rbf = default_rbf_errors(
-                params, gains, n_validation=50_000 if grid[0] <= 5 else 200_000
-            )
-            origin = provenance(params=params, gains=gains, scenarios=True)
-            write_json(rbf.summary() | {"provenance": origin}, gdir / "rbf_error.json")
+            gdir = d / g
             sin = _scenario_inputs(scenarios_dir, g)
+            study = run_verification(
+                gdir,
+                params,
+                gains,
+                list(DESIGNS) if designs is None else designs,
+                origin=provenance(params=params, gains=gains, scenarios=True),
+                rbf_samples=samples,
+                flexible_deviation=sin.get("eta_deviation"),
+                c_alpha=sin.get("c_alpha"),
+                c_Q=sin.get("c_Q"),
+                peaks=sin.get("peaks"),
+                grid=grid,
+                grid_designs=["constrained"],
+                workers=workers,
+                dask=dask,
+                save_figure=lambda fig, stem: save_figure(fig, stem, FIGURE_FORMATS),
+                recheck=True,
+            )
+            for rc in study.rechecks:
+                recheck_rows.append(
+                    {
+                        "gains": g,
+                        "file": Path(rc.path).relative_to(gdir).as_posix(),
+                        "status": rc.status,
+                        "reason": rc.reason,
+                    }
+                )
             entry: dict[str, Any] = {
                 "scenario_inputs": sin,
-                "rbf": {
-                    k: {"delta_m": f.delta_m, "w_norm": f.w_norm, "unit": f.unit}
-                    for k, f in rbf.fits.items()
-                },
+                "rbf": study.summary["rbf_error"],
                 "designs": {},
             }
-            for design in DESIGNS:
-                nv = verify_nominal(
-                    design,
-                    params,
-                    gains,
-                    rbf,
-                    flexible_deviation=sin.get("eta_deviation"),
-                    c_alpha=sin.get("c_alpha"),
-                    c_Q=sin.get("c_Q"),
-                    peaks=sin.get("peaks"),
-                )
-                meta = {
-                    "params": params.name,
-                    "gains": g,
-                    "design": design,
-                    "point": "nominal",
-                    "provenance": origin,
-                }
-                files = []
-                if nv.lyapunov is not None and nv.lyapunov.ok:
-                    files.append(
-                        write_certificate(
-                            lyapunov_document(nv.lyapunov, meta),
-                            gdir / f"lyapunov_{design}_nominal.json",
-                        )
-                    )
-                if nv.ellipsoid is not None and nv.ellipsoid.ok:
-                    for ell in nv.ellipsoid.ellipsoids:
-                        files.append(
-                            write_certificate(
-                                ellipsoid_document(nv.ellipsoid, ell, meta),
-                                gdir / f"ellipsoid_{design}_nominal_{ell.optimized_for}.json",
-                            )
-                        )
-                for f in files:
-                    rc = recheck_certificate_file(f)
-                    recheck_rows.append(
-                        {"gains": g, "file": Path(f).name, "status": rc.status, "reason": rc.reason}
-                    )
-                sm = nv.summary()
+            for design, nv in study.nominal.items():
+                sm = study.summary["designs"][design]
                 entry["designs"][design] = sm
                 lyap = sm["lyapunov"] or {}
                 cert_rows.append(
@@ -206,20 +191,12 @@ def stage_verification(
                         "peak_z_h": (sin.get("peaks") or {}).get("z_h"),
                     }
                 )
-            gv = verify_grid(
-                "constrained", params, gains, *grid, workers=workers, dask=dask, store_dir=gdir
-            )
-            fig = region_map_figure(
-                gv.regions,
-                f"constrained, gains {g}",
-                {i: c.eps for i, c in gv.certificates.items() if c.ok},
-            )
-            save_figure(fig, gdir / "cqlf_regions", FIGURE_FORMATS)
-            write_json(gv.summary(), gdir / "grid_summary.json")
+            gv = study.grids["constrained"]
             entry["grid"] = {
                 "points_with_model": len(gv.certificates),
                 "points_certified": sum(1 for c in gv.certificates.values() if c.ok),
                 "regions": gv.regions.summary(),
+                "directory": study.grid_dirs["constrained"].relative_to(d).as_posix(),
             }
             summary["gains"][g] = entry
         write_csv(cert_rows, d / "certificates.csv")
@@ -291,7 +268,7 @@ def section_verification(stage: StageResult, assets: Assets, gain_sets: list[str
             f"common quadratic Lyapunov regions: {gr['regions']}"
         )
         fig = assets.figure(
-            stage.directory / g / "cqlf_regions",
+            stage.directory / gr.get("directory", g) / "cqlf_regions",
             f"cqlf_regions_{g}",
             f"Regions with a common quadratic Lyapunov function, gains {g}",
         )
