@@ -143,6 +143,13 @@ class CompiledLoop:
         Packed parameters of all blocks, from the interconnect's ``params``.
     source : str
         The generated source.
+    state_names : tuple of str
+        Labels of the entries of ``x`` (the interconnect's states).
+    state_scales : ndarray
+        Typical magnitude of each state, in its unit (tolerance floors of the engines).
+
+    Pickling sends the source, not the module: the receiving process imports it again
+    (the same function of the same numbers).
     """
 
     module: ModuleType
@@ -151,6 +158,15 @@ class CompiledLoop:
     source: str
     state_names: tuple[str, ...]
     state_scales: np.ndarray
+
+    def __reduce__(self):
+        # a module does not pickle: the loop travels as its generated source (and its
+        # layout, parameters, state labels and scales) and the receiving process imports
+        # the source again (:func:`load_generated`, under the same hash-derived name)
+        return (
+            _restore_loop,
+            (self.source, self.layout, self.p, self.state_names, self.state_scales),
+        )
 
     @property
     def rhs(self):
@@ -223,7 +239,25 @@ class CompiledLoop:
     def evaluate(
         self, x: np.ndarray, u: np.ndarray, modes: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``(xdot, signals)`` at ``(x, u)`` (modes :data:`AUTO` unless given)."""
+        """``(xdot, signals)`` at ``(x, u)`` (modes :data:`AUTO` unless given).
+
+        Parameters
+        ----------
+        x : ndarray
+            State, shape ``(n_states,)``, in the units of :attr:`state_names`; float64 or
+            complex128 (complex step).
+        u : ndarray
+            Inputs, shape ``(n_inputs,)`` (the interconnect's, then one per loop break).
+        modes : ndarray, optional
+            Branch of each switch, shape ``(n_modes,)`` int64; default all :data:`AUTO`.
+
+        Returns
+        -------
+        xdot : ndarray
+            State derivative (units of the state per second).
+        signals : ndarray
+            Every signal of the loop, named by :attr:`signal_names`.
+        """
         x = np.asarray(x)
         dtype = np.complex128 if np.iscomplexobj(x) or np.iscomplexobj(u) else np.float64
         x = np.ascontiguousarray(x, dtype=dtype)
@@ -251,11 +285,32 @@ class CompiledLoop:
             raise KeyError(f"no signal {name!r} in the closed loop") from None
 
     def signal(self, sig: np.ndarray, name: str):
-        """One named signal of a signal vector."""
+        """One named signal of a signal vector.
+
+        Parameters
+        ----------
+        sig : ndarray
+            A signal vector of :meth:`evaluate`.
+        name : str
+            The signal's name (one of :attr:`signal_names`).
+        """
         return sig[self.signal_index(name)]
 
     def modes_at(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """The branches the state selects at ``(x, u)``."""
+        """The branches the state selects at ``(x, u)``.
+
+        Parameters
+        ----------
+        x : ndarray
+            State, shape ``(n_states,)``.
+        u : ndarray
+            Inputs, shape ``(n_inputs,)``.
+
+        Returns
+        -------
+        ndarray
+            The mode vector (int64, shape ``(n_modes,)``).
+        """
         _, sig = self.evaluate(x, u)
         modes = self.auto_modes()
         self.module.modes_from_state(
@@ -264,7 +319,20 @@ class CompiledLoop:
         return modes
 
     def surface_values(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """The switching functions at ``(x, u)`` (zero on each of :attr:`surfaces`)."""
+        """The switching functions at ``(x, u)`` (zero on each of :attr:`surfaces`).
+
+        Parameters
+        ----------
+        x : ndarray
+            State, shape ``(n_states,)``.
+        u : ndarray
+            Inputs, shape ``(n_inputs,)``.
+
+        Returns
+        -------
+        ndarray
+            One value per surface, in the unit of the signal or state it tests.
+        """
         x = np.ascontiguousarray(x, float)
         u = np.ascontiguousarray(u, float)
         _, sig = self.evaluate(x, u)
@@ -284,6 +352,19 @@ class CompiledLoop:
         src = src.replace(_INTERFACE_IMPORT, f"from {self.module.__name__} import")
         stem = template.__name__.rsplit(".", 1)[-1]
         return load_generated(src, stem)
+
+
+def _restore_loop(
+    source: str,
+    layout: LoopLayout,
+    p: np.ndarray,
+    state_names: tuple[str, ...],
+    state_scales: np.ndarray,
+) -> CompiledLoop:
+    """A pickled :class:`CompiledLoop` again: its generated source imported in this process."""
+    return CompiledLoop(
+        load_generated(source, "loop"), layout, p, source, state_names, state_scales
+    )
 
 
 def compile_closed_loop(
