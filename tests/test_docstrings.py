@@ -24,13 +24,9 @@ EXCLUDED = {
     "fahv_analysis.cli": "commands are documented by their --help text (tests/test_cli*.py)",
 }
 
-#: modules being rewritten on other branches of this work (issue 13 items 1-4); their
-#: gaps are reported as expected failures until the rewrite lands, then fixed
-PENDING = {  # module prefix -> why its docstrings are pending (expected failures, listed)
-    "fahv_analysis.system.blocks": "block factories and specs: Parameters sections not written",
-    "fahv_analysis.system.closed_loop": "closed-loop helpers: Parameters sections not written",
-    "fahv_analysis.system.compiled": "CompiledLoop methods: Parameters sections not written",
-}
+#: modules whose docstrings are being written on another branch: their gaps are expected
+#: failures (listed) until then; empty, as every public function is documented
+PENDING: dict[str, str] = {}  # module prefix -> why its docstrings are pending
 
 
 def _modules() -> list[str]:

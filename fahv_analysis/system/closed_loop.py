@@ -106,7 +106,15 @@ class FFSetup:
 
 
 def ff_setup(nominal: ParameterSet, design: FFDesignParameters | None = None) -> FFSetup:
-    """Maps and parameters of the ``constrained-ff`` design from the *nominal* model."""
+    """Maps and parameters of the ``constrained-ff`` design from the *nominal* model.
+
+    Parameters
+    ----------
+    nominal : ParameterSet
+        The nominal vehicle parameters the maps are computed from (never a perturbed plant).
+    design : FFDesignParameters, optional
+        The ``constrained-ff`` design parameters (default: the shipped design file).
+    """
     from fahv_analysis.model.uncertainty import (
         UncertaintySample,
         perturb_parameters,
@@ -173,7 +181,15 @@ class ControllerConfig:
 
 
 def controller_networks(gains: GainSet, nominal: ParameterSet) -> dict[str, RBFNetwork]:
-    """The four RBF networks of SPEC 4, normalised over Table 1 of ``nominal``."""
+    """The four RBF networks of SPEC 4, normalised over Table 1 of ``nominal``.
+
+    Parameters
+    ----------
+    gains : GainSet
+        Gains giving the networks' centres per axis and widths.
+    nominal : ParameterSet
+        Vehicle parameters whose Table-1 ranges normalise the inputs.
+    """
     env = nominal.envelope
     n = gains.networks
     return {
@@ -385,7 +401,17 @@ class ClosedLoop:
 
     def signals(self, t: float, x: np.ndarray, u: np.ndarray) -> dict[str, float]:
         """Every signal of the interconnect (external inputs and block outputs) by name,
-        evaluated by python-control."""
+        evaluated by python-control.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray
+            State of the interconnect (units of its state labels).
+        u : ndarray
+            External inputs of the interconnect.
+        """
         sys = self.system
         _, ylist = sys._compute_static_io(t, np.asarray(x, float), np.asarray(u, float))
         out = dict(zip(sys.input_labels, np.asarray(u, float), strict=True))
@@ -803,7 +829,17 @@ _SIGMA_SIGNALS = ("sigma_phi", "sigma_delta_e")
 def closed_loop_outputs(design: str, reference: str) -> list[str]:
     """Output signals of the closed loop: the plant states and :data:`LOGGED_SIGNALS`
     (without the references when they are external inputs, without sigma when the design
-    has none)."""
+    has none).
+
+    Parameters
+    ----------
+    design : str
+        Controller design (``constrained``, ``constrained-linear``, ``unconstrained``, an
+        extended design).
+    reference : str
+        Reference generation (one of :data:`REFERENCES`; ``external`` takes the references
+        as inputs).
+    """
     out = list(STATE_NAMES)
     for name in LOGGED_SIGNALS:
         if reference == "external" and name in _REFERENCE_SIGNALS:

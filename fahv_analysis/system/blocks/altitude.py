@@ -178,7 +178,19 @@ def _net(network: RBFNetwork, inputs: tuple[str, ...], block: str) -> None:
 def fpa_step_spec(
     network: RBFNetwork, k_gamma: float, a_gamma: float, name: str = "fpa_step"
 ) -> BlockSpec:
-    """Declaration of step 1 (47) (see :func:`fpa_step_block`)."""
+    """Declaration of step 1 (47) (see :func:`fpa_step_block`).
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        ``xi_gamma``, the basis of the FPA step's uncertainty estimate.
+    k_gamma : float
+        Gain of the FPA error [1/s], > 0.
+    a_gamma : float
+        Design constant ``a_gamma`` of (47), > 0 (weighs the robust and adaptive terms).
+    name : str
+        Block name.
+    """
     _net(network, ("gamma", "alpha"), name)
     return BlockSpec(
         kind="FPA step",
@@ -200,14 +212,38 @@ def fpa_step_block(
     network: RBFNetwork, k_gamma: float, a_gamma: float, name: str = "fpa_step"
 ) -> control.NonlinearIOSystem:
     """Step 1 (47): inputs ``gamma, alpha, gamma_d, gamma_d_dot, varphi_hat``; outputs
-    ``alpha_d_bar, S_gamma, xi_gamma_sq``."""
+    ``alpha_d_bar, S_gamma, xi_gamma_sq``.
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        ``xi_gamma``, the basis of the FPA step's uncertainty estimate.
+    k_gamma : float
+        Gain of the FPA error [1/s], > 0.
+    a_gamma : float
+        Design constant ``a_gamma`` of (47), > 0 (weighs the robust and adaptive terms).
+    name : str
+        Block name.
+    """
     return make_system(fpa_step_spec(network, k_gamma, a_gamma, name))
 
 
 def aoa_step_spec(
     network: RBFNetwork, k_alpha: float, a_alpha: float, name: str = "aoa_step"
 ) -> BlockSpec:
-    """Declaration of step 2 (57) (see :func:`aoa_step_block`)."""
+    """Declaration of step 2 (57) (see :func:`aoa_step_block`).
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        ``xi_alpha``, the basis of the angle-of-attack step's uncertainty estimate.
+    k_alpha : float
+        Gain of the angle-of-attack error [1/s], > 0.
+    a_alpha : float
+        Design constant ``a_alpha`` of (57), > 0.
+    name : str
+        Block name.
+    """
     _net(network, ("gamma", "alpha", "Q"), name)
     return BlockSpec(
         kind="AOA step",
@@ -229,7 +265,19 @@ def aoa_step_block(
     network: RBFNetwork, k_alpha: float, a_alpha: float, name: str = "aoa_step"
 ) -> control.NonlinearIOSystem:
     """Step 2 (57): inputs ``gamma, alpha, Q, alpha_d, alpha_d_dot, S_gamma, varphi_hat``;
-    outputs ``Q_d_bar, S_alpha, xi_alpha_sq``."""
+    outputs ``Q_d_bar, S_alpha, xi_alpha_sq``.
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        ``xi_alpha``, the basis of the angle-of-attack step's uncertainty estimate.
+    k_alpha : float
+        Gain of the angle-of-attack error [1/s], > 0.
+    a_alpha : float
+        Design constant ``a_alpha`` of (57), > 0.
+    name : str
+        Block name.
+    """
     return make_system(aoa_step_spec(network, k_alpha, a_alpha, name))
 
 
@@ -243,7 +291,30 @@ def pitch_step_spec(
     *,
     shared_basis: str | None = None,
 ) -> BlockSpec:
-    """Declaration of step 3 (68)/(94) (see :func:`pitch_step_block`)."""
+    """Declaration of step 3 (68)/(94) (see :func:`pitch_step_block`).
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        ``xi_Q``, the basis of the pitch-rate step's uncertainty estimate.
+    k_Q : float
+        Gain of the pitch-rate error [1/s], > 0 (also in ``mu_de = k_Q^2 S_Q^2 / 2``).
+    a_Q : float
+        Design constant ``a_Q`` of (68), > 0.
+
+    sgn_Q : {+1, -1}
+        Known control direction ``sign(g_Q)`` (SPEC 2, erratum E3).
+
+    constrained : bool
+        With the ``sigma_delta_e`` input (68), else (94).
+    name : str
+        Block name.
+
+    shared_basis : str, optional
+        When ``xi_Q`` is the same network as another step's, the signal carrying its
+        ``|xi|^2`` (e.g. ``xi_alpha_sq``): taken as an extra input instead of evaluating
+        the network twice.
+    """
     _net(network, ("gamma", "alpha", "Q"), name)
     inputs = ("gamma", "alpha", "Q", "Q_d", "Q_d_dot", "S_alpha", "xi_delta_e", "varphi_hat")
     if constrained:
@@ -283,6 +354,17 @@ def pitch_step_block(
 
     Parameters
     ----------
+    network : RBFNetwork
+        ``xi_Q``, the basis of the pitch-rate step's uncertainty estimate.
+    k_Q : float
+        Gain of the pitch-rate error [1/s], > 0 (also in ``mu_de = k_Q^2 S_Q^2 / 2``).
+    a_Q : float
+        Design constant ``a_Q`` of (68), > 0.
+
+    constrained : bool
+        With the ``sigma_delta_e`` input (68), else (94).
+    name : str
+        Block name.
     sgn_Q : {+1, -1}
         Known control direction ``sign(g_Q)`` (SPEC 2, erratum E3).
     shared_basis : str, optional
@@ -305,7 +387,21 @@ def mlp_spec(
     *,
     initial: float = 0.0,
 ) -> BlockSpec:
-    """Declaration of the MLP estimate (70) (see :func:`mlp_block`)."""
+    """Declaration of the MLP estimate (70) (see :func:`mlp_block`).
+
+    Parameters
+    ----------
+    lambda_mlp : float
+        Adaptation gain ``lambda`` of (70), > 0.
+    vartheta : float
+        Leakage ``vartheta`` of (70) [-], > 0.
+    a_gamma, a_alpha, a_Q : float
+        Design constants of the three steps (47), (57), (68), > 0.
+    name : str
+        Block name.
+    initial : float
+        Initial estimate ``varphi_hat(0)`` [-], >= 0.
+    """
     return BlockSpec(
         kind="MLP estimate",
         name=name,
@@ -347,5 +443,19 @@ def mlp_block(
 ) -> control.NonlinearIOSystem:
     """MLP estimate (70): inputs ``S_gamma, S_alpha, S_Q, xi_gamma_sq, xi_alpha_sq,
     xi_Q_sq``; state and output ``varphi_hat``. From ``varphi_hat(0) >= 0`` it stays >= 0
-    (the rate is ``>= -vartheta lambda varphi_hat``)."""
+    (the rate is ``>= -vartheta lambda varphi_hat``).
+
+    Parameters
+    ----------
+    lambda_mlp : float
+        Adaptation gain ``lambda`` of (70), > 0.
+    vartheta : float
+        Leakage ``vartheta`` of (70) [-], > 0.
+    a_gamma, a_alpha, a_Q : float
+        Design constants of the three steps (47), (57), (68), > 0.
+    name : str
+        Block name.
+    initial : float
+        Initial estimate ``varphi_hat(0)`` [-], >= 0.
+    """
     return make_system(mlp_spec(lambda_mlp, vartheta, a_gamma, a_alpha, a_Q, name, initial=initial))

@@ -205,7 +205,31 @@ def sigma_spec(
     scale: float = 1e-3,
     description: str = "",
 ) -> BlockSpec:
-    """Declaration of the auxiliary system sigma (see :func:`sigma_block`)."""
+    """Declaration of the auxiliary system sigma (see :func:`sigma_block`).
+
+    Parameters
+    ----------
+    name : str
+        ``sigma_phi`` or ``sigma_delta_e``.
+    variant : {"paper", "linear"}
+        The printed system or the linear compensator (structural: chooses the kernels).
+    error : str
+        Tracking-error input (``z_V`` or ``S_Q``).
+    applied, commanded : str
+        Applied and commanded input signals; ``D = direction (applied - commanded)``.
+    k_sigma : float
+        Gain [1/s], > 0.
+    psi : float
+        Band half-width, > 0 (used by the ``paper`` variant).
+    direction : {+1, -1}
+        ``sgn_Q`` for the elevator (works in u-units, SPEC 2), +1 for phi.
+    initial : float
+        Initial value of sigma.
+    scale : float
+        Typical magnitude of sigma.
+    description : str
+        One line for diagrams.
+    """
     if variant not in SIGMA_VARIANTS:
         raise BlockParameterError(
             f"block {name!r}: parameter 'variant': {variant!r} is not one of {SIGMA_VARIANTS}"
@@ -340,7 +364,25 @@ def xi_spec(
     scale: float = 1.0,
     description: str = "",
 ) -> BlockSpec:
-    """Declaration of the robust-term state xi (see :func:`xi_block`)."""
+    """Declaration of the robust-term state xi (see :func:`xi_block`).
+
+    Parameters
+    ----------
+    name : str
+        ``xi_phi`` or ``xi_delta_e``.
+    error : str
+        ``z_V`` or ``S_Q``.
+    k : float
+        The loop gain in mu (``k_V`` or ``k_Q``) [1/s].
+    k_xi : float
+        Decay gain [1/s].
+    psi : float
+        Dead band of the error (``psi_V`` [ft/s] or ``psi_Q`` [rad/s]).
+    initial, scale : float
+        Initial value and typical magnitude of xi.
+    description : str
+        One line for diagrams.
+    """
     return BlockSpec(
         kind="robust term",
         name=name,

@@ -21,7 +21,18 @@ class BlockParameterError(ValueError):
 
 
 def check_finite(block: str, name: str, value: float) -> float:
-    """``value`` as a finite float, else :class:`BlockParameterError`."""
+    """``value`` as a finite float, else :class:`BlockParameterError`.
+
+    Parameters
+    ----------
+    block : str
+        Name of the block (for the error message).
+    name : str
+        Name of the parameter (for the error message).
+
+    value : float
+        The value, in the parameter's unit.
+    """
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:
@@ -34,7 +45,18 @@ def check_finite(block: str, name: str, value: float) -> float:
 
 
 def check_positive(block: str, name: str, value: float) -> float:
-    """``value`` as a finite float > 0, else :class:`BlockParameterError`."""
+    """``value`` as a finite float > 0, else :class:`BlockParameterError`.
+
+    Parameters
+    ----------
+    block : str
+        Name of the block (for the error message).
+    name : str
+        Name of the parameter (for the error message).
+
+    value : float
+        The value, in the parameter's unit.
+    """
     v = check_finite(block, name, value)
     if not v > 0.0:
         raise BlockParameterError(f"block {block!r}: parameter {name!r}: {value!r} must be > 0")
@@ -42,7 +64,18 @@ def check_positive(block: str, name: str, value: float) -> float:
 
 
 def check_limits(block: str, name: str, lower: float, upper: float) -> tuple[float, float]:
-    """A finite interval with ``lower < upper``, else :class:`BlockParameterError`."""
+    """A finite interval with ``lower < upper``, else :class:`BlockParameterError`.
+
+    Parameters
+    ----------
+    block : str
+        Name of the block (for the error message).
+    name : str
+        Name of the parameter (for the error message).
+
+    lower, upper : float
+        The interval's ends, in the unit of the limited signal.
+    """
     lo = check_finite(block, name + ".lower", lower)
     hi = check_finite(block, name + ".upper", upper)
     if not lo < hi:
@@ -55,7 +88,20 @@ def check_limits(block: str, name: str, lower: float, upper: float) -> tuple[flo
 def check_array(
     block: str, name: str, value: Sequence[float] | np.ndarray, shape: tuple[int | None, ...]
 ) -> np.ndarray:
-    """A finite float64 array of the given shape (``None`` = any length)."""
+    """A finite float64 array of the given shape (``None`` = any length).
+
+    Parameters
+    ----------
+    block : str
+        Name of the block (for the error message).
+    name : str
+        Name of the parameter (for the error message).
+
+    value : sequence of float or ndarray
+        The values, in the parameter's unit.
+    shape : tuple of int or None
+        Expected shape; ``None`` for an axis of any length.
+    """
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -75,7 +121,18 @@ def check_array(
 
 
 def check_sign(block: str, name: str, value: float) -> float:
-    """A control direction: exactly +1 or -1."""
+    """A control direction: exactly +1 or -1.
+
+    Parameters
+    ----------
+    block : str
+        Name of the block (for the error message).
+    name : str
+        Name of the parameter (for the error message).
+
+    value : float
+        The direction, +1 or -1 [-].
+    """
     v = check_finite(block, name, value)
     if v not in (1.0, -1.0):
         raise BlockParameterError(
@@ -97,6 +154,13 @@ def block_params(block: str, **values) -> tuple[dict[str, object], dict[str, str
 
     python-control merges the parameter dicts of all subsystems of an interconnect, so
     every key must be unique across blocks; prefixing with the block name makes it so.
+
+    Parameters
+    ----------
+    block : str
+        Name of the block (the keys' prefix).
+    **values
+        The parameters, ``name=value`` (values in their own units).
     """
     keys = {k: f"{block}.{k}" for k in values}
     return {keys[k]: v for k, v in values.items()}, keys

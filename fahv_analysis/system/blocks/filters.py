@@ -58,7 +58,23 @@ def command_filter_spec(
     scale: float = 1.0,
     description: str = "",
 ) -> BlockSpec:
-    """Declaration of the first-order command filter (see :func:`command_filter_block`)."""
+    """Declaration of the first-order command filter (see :func:`command_filter_block`).
+
+    Parameters
+    ----------
+    name : str
+        Block name (e.g. ``filter_alpha``).
+    command : str
+        Input signal (e.g. ``alpha_d_bar``).
+    value, rate : str or None
+        Output names of the filtered value and of its rate; ``None`` omits the output.
+    tau : float
+        Time constant [s], > 0.
+    scale : float
+        Typical magnitude of the state [units of the command].
+    description : str
+        One line for diagrams.
+    """
     tau = check_positive(name, "tau", tau)
     if value is None and rate is None:
         raise ValueError(f"block {name!r}: needs at least one output")

@@ -35,7 +35,15 @@ def guidance_output(t, x, u, p, modes, y):
 
 
 def guidance_spec(k_h: float, name: str = "guidance") -> BlockSpec:
-    """Declaration of the guidance block (see :func:`guidance_block`)."""
+    """Declaration of the guidance block (see :func:`guidance_block`).
+
+    Parameters
+    ----------
+    k_h : float
+        Altitude error gain [1/s], > 0.
+    name : str
+        Block name.
+    """
     return BlockSpec(
         kind="guidance",
         name=name,

@@ -73,7 +73,15 @@ def plant_states() -> tuple[StateSpec, ...]:
 
 
 def plant_spec(params: ParameterSet | np.ndarray, name: str = "plant") -> BlockSpec:
-    """Declaration of the CFM plant block (see :func:`plant_block`)."""
+    """Declaration of the CFM plant block (see :func:`plant_block`).
+
+    Parameters
+    ----------
+    params : ParameterSet or ndarray
+        Vehicle parameters (possibly perturbed, SPEC 3.6) or their packed vector.
+    name : str
+        Block name; states are named after :data:`~fahv_analysis.model.cfm.STATE_NAMES`.
+    """
     states = plant_states()
     return BlockSpec(
         kind="plant",

@@ -165,8 +165,16 @@ def grid_network(
 
     Parameters
     ----------
+    name : str
+        Name of the network (e.g. ``xi_V``).
+    inputs : tuple of str
+        Names of the input signals, in order.
+    lower, upper : sequence of float
+        Range of each input mapped to [-1, 1] (units of the inputs).
     points_per_axis : int
         Grid points per input (1 puts a single centre at 0).
+    width : float
+        Width ``s`` of the Gaussians in normalised units [-], > 0.
     """
     n = int(points_per_axis)
     if n < 1 or n != points_per_axis:
@@ -182,7 +190,13 @@ def grid_network(
 
 
 def same_network(a: RBFNetwork, b: RBFNetwork) -> bool:
-    """Whether two networks give the same basis (inputs, centres, ranges, width)."""
+    """Whether two networks give the same basis (inputs, centres, ranges, width).
+
+    Parameters
+    ----------
+    a, b : RBFNetwork
+        The two networks.
+    """
     return (
         a.inputs == b.inputs
         and a.width == b.width

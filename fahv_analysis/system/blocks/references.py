@@ -64,7 +64,23 @@ def prefilter_spec(
     scale: float = 1.0,
     rate_scale: float = 1.0,
 ) -> BlockSpec:
-    """Declaration of the reference prefilter (see :func:`prefilter_block`)."""
+    """Declaration of the reference prefilter (see :func:`prefilter_block`).
+
+    Parameters
+    ----------
+    name : str
+        Block name (e.g. ``ref_V``).
+    signal : str
+        ``V`` or ``h`` (names the signals).
+    omega : float
+        Natural frequency [rad/s], > 0 (paper: 0.03).
+    zeta : float
+        Damping ratio, > 0 (paper: 0.95).
+    outputs : (str, str), optional
+        Names of the two outputs.
+    scale, rate_scale : float
+        Typical magnitudes of ``r`` and ``r'`` (units of the signal, per s).
+    """
     omega = check_positive(name, "omega", omega)
     zeta = check_positive(name, "zeta", zeta)
     value, rate = outputs if outputs else (f"{signal}_d", f"{signal}_d_dot")
@@ -138,7 +154,19 @@ def constant_qbar_spec(
     name: str = "ref_qbar",
     outputs: tuple[str, str] = ("V_d", "V_d_dot"),
 ) -> BlockSpec:
-    """Declaration of the constant-qbar block (see :func:`constant_qbar_block`)."""
+    """Declaration of the constant-qbar block (see :func:`constant_qbar_block`).
+
+    Parameters
+    ----------
+    qbar_c : float
+        Dynamic pressure to hold [psf] (paper: 2075.44).
+    rho0, h0, hs : float
+        Density model of the vehicle parameters [slug/ft^3, ft, ft].
+    name : str
+        Block name.
+    outputs : (str, str)
+        Names of the two outputs.
+    """
     return BlockSpec(
         kind="constant qbar",
         name=name,

@@ -83,7 +83,17 @@ def saturation_surfaces(t, x, u, p, w):
 
 
 def saturation_spec(name: str, command: str, applied: str, lower: float, upper: float) -> BlockSpec:
-    """Declaration of the saturation block (see :func:`saturation_block`)."""
+    """Declaration of the saturation block (see :func:`saturation_block`).
+
+    Parameters
+    ----------
+    name : str
+        Block name (e.g. ``sat_phi``).
+    command, applied : str
+        Input (commanded) and output (applied) signal names.
+    lower, upper : float
+        Limits, ``lower < upper`` (units of the signal).
+    """
     lo, hi = check_limits(name, "limits", lower, upper)
     eq = {"phi": "(21)", "delta_e": "(22)"}.get(applied, "")
     return BlockSpec(

@@ -89,7 +89,25 @@ def velocity_controller_spec(
     *,
     initial_weight: float = 0.0,
 ) -> BlockSpec:
-    """Declaration of the velocity controller (see :func:`velocity_controller_block`)."""
+    """Declaration of the velocity controller (see :func:`velocity_controller_block`).
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        ``xi_V`` over the input ``V``.
+    k_V : float
+        Gain [1/s].
+    Gamma_V : float
+        Adaptation gain (``Gamma_V I``).
+    b_V : float
+        Leakage.
+    constrained : bool
+        With the ``sigma_phi`` input (31), else (93).
+    name : str
+        Block name.
+    initial_weight : float
+        Initial value of every weight.
+    """
     if network.inputs != ("V",):
         raise ValueError(f"block {name!r}: the network must have the single input 'V'")
     inputs = ("V", "V_d", "V_d_dot", "xi_phi") + (("sigma_phi",) if constrained else ())
