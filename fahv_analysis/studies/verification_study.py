@@ -37,6 +37,7 @@ from fahv_analysis.params import ParameterSet, parameter_hash
 from fahv_analysis.params.gains import GainSet
 from fahv_analysis.studies.verification_grid import verify_grid
 from fahv_analysis.system.designs import design_label
+from fahv_analysis.verification import pipeline
 from fahv_analysis.verification.certificates import (
     RecheckResult,
     ellipsoid_document,
@@ -44,12 +45,7 @@ from fahv_analysis.verification.certificates import (
     recheck_certificate_file,
     write_certificate,
 )
-from fahv_analysis.verification.pipeline import (
-    GridVerification,
-    NominalVerification,
-    default_rbf_errors,
-    verify_nominal,
-)
+from fahv_analysis.verification.pipeline import GridVerification, NominalVerification
 from fahv_analysis.verification.rbf_error import RBFErrorReport
 
 #: ``save_figure(fig, stem) -> paths written``
@@ -197,7 +193,10 @@ def run_verification(
             "gamma_rad": params.nominal.gamma,
         },
     }
-    rbf = default_rbf_errors(params, gains, n_validation=rbf_samples, corridor=rbf_corridor)
+    # through the module: a replacement of the pipeline's functions (tests) reaches here
+    rbf = pipeline.default_rbf_errors(
+        params, gains, n_validation=rbf_samples, corridor=rbf_corridor
+    )
     res = VerificationStudyResult(out, rbf)
     res.files.append(write_json(rbf.summary() | {"provenance": origin}, out / "rbf_error.json"))
     summary: dict[str, Any] = {
@@ -215,7 +214,7 @@ def run_verification(
         res.files.append(path)
 
     for design in designs:
-        nv = verify_nominal(
+        nv = pipeline.verify_nominal(
             design,
             params,
             design_gains,
