@@ -97,3 +97,18 @@ def test_the_report_stage_rechecks_every_certificate_it_wrote(both):
     grid = summary["gains"]["paper"]["grid"]
     assert grid["directory"] == "paper/grid_constrained"
     assert list((stage / "paper" / "grid_constrained").glob("cqlf_regions.*"))
+
+
+def test_the_report_section_reads_the_study_files(both, tmp_path):
+    from fahv_analysis.report.document import Assets
+    from fahv_analysis.report.sections.verification import section_verification
+    from fahv_analysis.report.stages import StageResult
+
+    _, _, stage, summary = both
+    result = StageResult("verification", stage, summary, False, 0.0, "")
+    section = section_verification(result, Assets(tmp_path / "report"), ["paper"])
+    assert len(section.tables) == 4
+    # the region map of the grid directory of the study
+    assert len(section.figures) == 1
+    assert list((tmp_path / "report" / "figures").glob("cqlf_regions_paper.*"))
+    assert any("2 of 2 points" in b for b in section.bullets), section.bullets
