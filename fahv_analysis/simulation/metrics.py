@@ -543,6 +543,12 @@ def _settle_time(t: np.ndarray, y: np.ndarray, target: float, tol: float) -> flo
     return float(t[0]) if bad.size == 0 else float(t[min(bad[-1] + 1, len(t) - 1)])
 
 
+def _block_signals(cl: ClosedLoop) -> set[str]:
+    """The signals a closed loop has: its inputs and every block output."""
+    sys = cl.system
+    return set(sys.input_labels) | {lab for sub in sys.syslist for lab in sub.output_labels}
+
+
 def scenario_metrics(
     res: SimulationResult, cl: ClosedLoop, scenario, wall_time_s: float | None = None
 ) -> ScenarioMetrics:
@@ -623,7 +629,9 @@ def scenario_metrics(
                 final=float(res.signal(name)[-1]),
             )
             for name in ("sigma_phi", "sigma_delta_e")
-            if name in res.signal_names  # a plug-in design may have no auxiliary systems
+            # a plug-in design may have no auxiliary systems (the compiled engines log
+            # such a signal as zeros)
+            if name in res.signal_names and (cl.interface is None or name in _block_signals(cl))
         },
         feasibility=acceleration_feasibility(res, cl, t_dep),
         engine=res.engine,

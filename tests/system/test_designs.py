@@ -23,6 +23,7 @@ from fahv_analysis.system.designs import (
 
 HERE = Path(__file__).resolve().parent
 PI_PD = f"{HERE.parent / 'designs' / 'pi_pd_design.py'}:build"
+PI_PD_PLAIN = f"{HERE.parent / 'designs' / 'pi_pd_design.py'}:build_without_kernels"
 
 
 @pytest.fixture(scope="module")
@@ -75,12 +76,18 @@ def test_a_design_file_pickles_by_its_content_hash_module(params):
 # ---------------------------------------------------------------------------------------
 
 
-def test_pi_pd_simulates_on_the_reference_engine():
+def test_pi_pd_simulates_on_the_compiled_engine_and_without_kernels_on_python_control():
     from fahv_analysis.simulation.scenarios import RunSpec, run_scenario
 
-    run = run_scenario(RunSpec(1, "II", design=PI_PD, horizon=2.0, dt_out=0.5))
-    res = run.result
-    assert res.engine == "control"  # no compiled kernels: said so, not hidden
+    run = run_scenario(RunSpec(1, "II", design=PI_PD, horizon=2.0, dt_out=0.5,
+                               engine="adaptive"))  # fmt: skip
+    plain = run_scenario(RunSpec(1, "II", design=PI_PD_PLAIN, horizon=2.0, dt_out=0.5,
+                                 engine="adaptive"))  # fmt: skip
+    assert run.result.engine == "adaptive"  # its blocks declare kernels
+    assert plain.result.engine == "control"  # no compiled kernels: said so, not hidden
+    # the same closed loop on two engines (tolerances 1e-6 and 1e-10)
+    assert plain.metrics["max_abs_z_V"] == pytest.approx(run.metrics["max_abs_z_V"], rel=1e-3)
+    res = plain.result
     assert res.t.shape == (5,)
     assert res.x.shape == (5, len(res.state_names))
     assert "pi_pd_int_z_V" in res.state_names
@@ -129,7 +136,7 @@ def test_pi_pd_monte_carlo_of_four_runs(tmp_path):
                         dt_out=0.5)  # fmt: skip
     res = run_campaign(spec, tmp_path / "mc")
     assert [r["run"] for r in res.rows] == [0, 1, 2, 3]
-    assert all(r["status"] == "ok" and r["engine"] == "control" for r in res.rows), res.rows
+    assert all(r["status"] == "ok" and r["engine"] == "adaptive" for r in res.rows), res.rows
     assert len({r["max_abs_z_V"] for r in res.rows}) == 4  # four different plants
 
 

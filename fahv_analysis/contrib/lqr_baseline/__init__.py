@@ -22,7 +22,8 @@ import numpy as np
 from fahv_analysis.errors import BadInput
 from fahv_analysis.model.cfm import STATE_NAMES
 from fahv_analysis.params import ParameterSet
-from fahv_analysis.system.blocks.plant import plant_block
+from fahv_analysis.system.block import spec_of
+from fahv_analysis.system.blocks.plant import PLANT_SCALES, plant_block
 from fahv_analysis.system.blocks.references import constant_qbar_block, prefilter_block
 from fahv_analysis.system.blocks.saturation import saturation_block
 from fahv_analysis.system.closed_loop import BlockInfo, ClosedLoop, connect_blocks
@@ -30,10 +31,15 @@ from fahv_analysis.system.designs import Design
 from fahv_analysis.system.interface import REFERENCE_INPUTS, DesignInterface
 
 from .blocks import lqr_block, lqr_law_into
-from .schedule import Schedule, design_schedule
+from .schedule import N_TABLE, design_schedule
 from .weights import LQRWeights, load_weights
 
 NAME = "lqr-baseline"
+#: typical magnitudes of the reference states (as the paper's designs declare them)
+_REF_SCALES = {
+    "V": {"scale": PLANT_SCALES["V"], "rate_scale": 10.0},
+    "h": {"scale": PLANT_SCALES["h"], "rate_scale": 100.0},
+}
 __all__ = ["NAME", "build", "load_weights", "design_schedule"]
 
 
@@ -48,7 +54,7 @@ def _weights(gains) -> LQRWeights:
     )
 
 
-def _initial_state(schedule: Schedule, nominal: ParameterSet):
+def _initial_state(nominal: ParameterSet):
     """Initial state: references at the plant's V, h; integrators such that the command
     equals the nominal trim input at the start (bumpless start)."""
 
@@ -66,33 +72,17 @@ def _initial_state(schedule: Schedule, nominal: ParameterSet):
         tr = trim_level_flight(V, h, float(plant_state[2]), nominal)
         if not tr.converged:
             return x  # integrators at 0: no trim to start from
-        inputs = np.array([*plant_state[:5], V, 0.0, h, 0.0])
-        lim = cl.plant_params.input_limits
-        limits = np.array([lim.phi.lower, lim.phi.upper, lim.delta_e.lower, lim.delta_e.upper, 1.0])
-        out, rates = np.empty(6), np.empty(2)
-        lqr_law_into(inputs, np.zeros(2), schedule.V_grid, schedule.h_grid, schedule.table,
-                     limits, out, rates)  # fmt: skip
-        row = np.empty(schedule.table.shape[2])
-        from .schedule import interpolate_into
-
-        interpolate_into(V, h, schedule.V_grid, schedule.h_grid, schedule.table, row)
+        spec = spec_of(cl.system.syslist[[s.name for s in cl.system.syslist].index("lqr")])
+        inputs = np.array([*plant_state[:5], V, 0.0, h, 0.0, tr.phi, tr.delta_e])
+        y, row = np.empty(6), np.empty(N_TABLE)
+        lqr_law_into(np.zeros(2), inputs, spec.pack(cl.system.params), y, row)
         Ki = row[:14].reshape(2, 7)[:, 5:]
-        xi = np.linalg.solve(Ki, out[:2] - np.array([tr.phi, tr.delta_e]))
+        xi = np.linalg.solve(Ki, y[:2] - np.array([tr.phi, tr.delta_e]))
         x[names.index("lqr_int_z_V")] = xi[0]
         x[names.index("lqr_int_z_h")] = xi[1]
         return x
 
     return initial_state
-
-
-def _state_scales(cl: ClosedLoop) -> np.ndarray:
-    typical = {
-        "plant_V": 1e4, "plant_h": 1e5, "plant_gamma": 0.05, "plant_alpha": 0.1,
-        "plant_Q": 0.1, "plant_eta1": 1.0, "plant_eta2": 0.1, "plant_eta3": 0.1,
-        "ref_V_r": 1e4, "ref_V_r_dot": 10.0, "ref_h_r": 1e5, "ref_h_r_dot": 100.0,
-        "lqr_int_z_V": 10.0, "lqr_int_z_h": 100.0,
-    }  # fmt: skip
-    return np.array([typical.get(n, 1.0) for n in cl.state_names])
 
 
 def build(
@@ -124,22 +114,19 @@ def build(
     schedule = design_schedule(vehicle_params, weights)
     plant = vehicle_params if plant_params is None else plant_params
     lim = plant.input_limits
-    limits = np.array(
-        [lim.phi.lower, lim.phi.upper, lim.delta_e.lower, lim.delta_e.upper, weights.tracking_time]
-    )
     blocks: list[BlockInfo] = []
 
     def add(group, sys):
         blocks.append(BlockInfo(sys.name, group, sys))
 
     if reference == "step":
-        add("references", prefilter_block("ref_V", "V", omega_f, zeta_f))
-        add("references", prefilter_block("ref_h", "h", omega_f, zeta_f))
+        add("references", prefilter_block("ref_V", "V", omega_f, zeta_f, **_REF_SCALES["V"]))
+        add("references", prefilter_block("ref_h", "h", omega_f, zeta_f, **_REF_SCALES["h"]))
     elif reference == "constant_qbar":
-        add("references", prefilter_block("ref_h", "h", omega_f, zeta_f))
+        add("references", prefilter_block("ref_h", "h", omega_f, zeta_f, **_REF_SCALES["h"]))
         atm = vehicle_params.atmosphere
         add("references", constant_qbar_block(qbar_c, atm.rho0, atm.h0, atm.hs))
-    add("velocity controller", lqr_block(schedule, limits))
+    add("velocity controller", lqr_block(schedule, weights.tracking_time))
     add("actuators", saturation_block("sat_phi", "phi_c", "phi", lim.phi.lower, lim.phi.upper))
     add(
         "actuators",
@@ -159,9 +146,8 @@ def build(
         frozen_states=(),
         vanishing_states=(),
         equilibrium_states=("lqr_int_",),
-        initial_state=_initial_state(schedule, vehicle_params),
-        state_scales=_state_scales,
-        compiled=False,
+        initial_state=_initial_state(vehicle_params),
+        compiled=True,
         notes=schedule.notes(),
     )
     cl = ClosedLoop(
