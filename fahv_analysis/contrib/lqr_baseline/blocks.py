@@ -124,7 +124,17 @@ def lqr_update(t, x, u, p, modes, xdot):
 
 
 def lqr_spec(schedule: Schedule, tracking_time: float, name: str = "lqr") -> BlockSpec:
-    """Declaration of the scheduled LQR with integrators (see :func:`lqr_block`)."""
+    """Declaration of the scheduled LQR with integrators (see :func:`lqr_block`).
+
+    Parameters
+    ----------
+    schedule : Schedule
+        Gains and trim values on the grid (packed into the kernel parameters).
+    tracking_time : float
+        Tracking time constant T_t of the back-calculation [s], > 0.
+    name : str
+        Block name.
+    """
     table = np.ascontiguousarray(schedule.table, dtype=float)
     if table.ndim != 3 or table.shape[2] != N_TABLE:
         raise ValueError("schedule table has the wrong width")
