@@ -44,6 +44,7 @@ import numpy as np
 
 from fahv_analysis.kernel import kernel
 from fahv_analysis.simulation.engines.fast import logged_signals
+from fahv_analysis.simulation.engines.linalg import lu_factor, lu_solve
 from fahv_analysis.simulation.engines.result import SimulationEvent, SimulationResult
 from fahv_analysis.system.closed_loop import LOGGED_SIGNALS, ClosedLoop
 from fahv_analysis.system.compiled import CompiledLoop, compile_closed_loop
@@ -116,55 +117,6 @@ _I_STEPS, _I_REJ, _I_RHS, _I_JAC, _I_LU, _I_NF, _I_IEV = range(4, 11)
 
 
 @kernel
-def _lu_factor(A, piv):
-    n = A.shape[0]
-    for k in range(n):
-        pk = k
-        amax = abs(A[k, k])
-        for i in range(k + 1, n):
-            if abs(A[i, k]) > amax:
-                amax = abs(A[i, k])
-                pk = i
-        piv[k] = pk
-        if amax == 0.0:
-            return False
-        if pk != k:
-            for j in range(n):
-                tmp = A[k, j]
-                A[k, j] = A[pk, j]
-                A[pk, j] = tmp
-        inv = 1.0 / A[k, k]
-        for i in range(k + 1, n):
-            A[i, k] *= inv
-            lik = A[i, k]
-            if lik != 0.0:
-                for j in range(k + 1, n):
-                    A[i, j] -= lik * A[k, j]
-    return True
-
-
-@kernel
-def _lu_solve(LU, piv, b):
-    n = b.shape[0]
-    for k in range(n):
-        pk = piv[k]
-        if pk != k:
-            tmp = b[k]
-            b[k] = b[pk]
-            b[pk] = tmp
-    for i in range(n):
-        s = b[i]
-        for j in range(i):
-            s -= LU[i, j] * b[j]
-        b[i] = s
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= LU[i, j] * b[j]
-        b[i] = s / LU[i, i]
-
-
-@kernel
 def _factor(J, h, LU, piv, info):
     n = J.shape[0]
     hg = h * _G
@@ -173,7 +125,7 @@ def _factor(J, h, LU, piv, info):
             LU[i, j] = -hg * J[i, j]
         LU[i, i] += 1.0
     info[_I_LU] += 1
-    return _lu_factor(LU, piv)
+    return lu_factor(LU, piv)
 
 
 @kernel
@@ -211,7 +163,7 @@ def _step(ctx, x, f0, u, h, modes, LU, piv, atol, rtol, K, R, Z, D, F, sig, info
             info[_I_RHS] += 1
             for m in range(n):
                 D[m] = R[m] + hg * F[m] - Z[m]
-            _lu_solve(LU, piv, D)
+            lu_solve(LU, piv, D)
             dn = 0.0
             for m in range(n):
                 Z[m] += D[m]
@@ -272,7 +224,7 @@ def _error_norm(x, xn, K, h, LU, piv, atol, rtol, D):
         for i in range(4):
             s += _E[i] * K[i, m]
         D[m] = h * s
-    _lu_solve(LU, piv, D)
+    lu_solve(LU, piv, D)
     err = 0.0
     for m in range(n):
         sc = atol[m] + rtol * max(abs(x[m]), abs(xn[m]))

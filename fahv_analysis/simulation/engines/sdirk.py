@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from fahv_analysis.kernel import kernel
+from fahv_analysis.simulation.engines.linalg import lu_factor, lu_solve
 from fahv_analysis.system.loop_interface import (
     AUTO,
     N_MODES,
@@ -35,55 +36,6 @@ ST_OK, ST_DIVERGED, ST_FAILED = 0, 1, 2
 
 
 @kernel
-def _lu_factor(A, piv):
-    n = A.shape[0]
-    for k in range(n):
-        pk = k
-        amax = abs(A[k, k])
-        for i in range(k + 1, n):
-            if abs(A[i, k]) > amax:
-                amax = abs(A[i, k])
-                pk = i
-        piv[k] = pk
-        if amax == 0.0:
-            return False
-        if pk != k:
-            for j in range(n):
-                tmp = A[k, j]
-                A[k, j] = A[pk, j]
-                A[pk, j] = tmp
-        inv = 1.0 / A[k, k]
-        for i in range(k + 1, n):
-            A[i, k] *= inv
-            lik = A[i, k]
-            if lik != 0.0:
-                for j in range(k + 1, n):
-                    A[i, j] -= lik * A[k, j]
-    return True
-
-
-@kernel
-def _lu_solve(LU, piv, b):
-    n = b.shape[0]
-    for k in range(n):
-        pk = piv[k]
-        if pk != k:
-            tmp = b[k]
-            b[k] = b[pk]
-            b[pk] = tmp
-    for i in range(n):
-        s = b[i]
-        for j in range(i):
-            s -= LU[i, j] * b[j]
-        b[i] = s
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= LU[i, j] * b[j]
-        b[i] = s / LU[i, i]
-
-
-@kernel
 def _jacobian(x, u, p, modes, xscale, J, f0, f1, xw, sig):
     n = x.shape[0]
     rhs(x, u, p, modes, f0, sig)
@@ -104,7 +56,7 @@ def _build_lu(J, h, LU, piv):
         for j in range(n):
             LU[i, j] = -h * _G * J[i, j]
         LU[i, i] += 1.0
-    return _lu_factor(LU, piv)
+    return lu_factor(LU, piv)
 
 
 @kernel
@@ -150,7 +102,7 @@ def _sdirk_step(
             counters[1] += 1
             for m in range(n):
                 D[m] = -(Z[m] - hg * F[m] - R[m])
-            _lu_solve(LU, piv, D)
+            lu_solve(LU, piv, D)
             err = 0.0
             for m in range(n):
                 Z[m] += D[m]
