@@ -361,20 +361,121 @@ def public(rec: dict) -> dict:
     return {k: v for k, v in rec.items() if not k.startswith("_")}
 
 
+# ---------------------------------------------------------------- fixed costs
+def fixed_costs(S, horizon: float = 5.0) -> dict:
+    """Wall time [s] of every part of one short run (best of five; the machine is shared):
+    what ``run_scenario`` does besides integrating, and the engine's own overhead (a run of
+    one output interval)."""
+    from fahv_analysis.params import default_parameters
+    from fahv_analysis.params.gains import load_gains
+    from fahv_analysis.simulation.engines.adaptive import simulate_adaptive
+    from fahv_analysis.simulation.metrics import scenario_metrics
+    from fahv_analysis.simulation.scenarios import (
+        RunSpec,
+        load_scenarios,
+        nominal_trim,
+        run_scenario,
+        scenario_closed_loop,
+    )
+    from fahv_analysis.system.compiled import compile_closed_loop
+    from fahv_analysis.trim import trim_level_flight
+
+    params, gains, sc = default_parameters(), load_gains("retuned"), load_scenarios()
+    spec = RunSpec(1, "II", gains="retuned", horizon=horizon, dt_out=DT_OUT)
+    nom = params.nominal
+    cl, x0, u, cc = S["cl"], S["x0"], S["u"], S["cc"]
+    trim = trim_level_flight(nom.V, nom.h, nom.gamma, params)
+    res = simulate_adaptive(cl, x0, u, horizon, dt_out=DT_OUT, compiled=cc)
+
+    def t(fn) -> float:
+        return best_of(fn, repeat=5)
+
+    out = {
+        "horizon_s": horizon,
+        "build the closed loop (scenario_closed_loop, python-control interconnect)": t(
+            lambda: scenario_closed_loop(spec, params, gains, sc)
+        ),
+        "nominal trim (trim_level_flight)": t(
+            lambda: trim_level_flight(nom.V, nom.h, nom.gamma, params)
+        ),
+        "nominal trim, cached per parameter object (nominal_trim)": t(lambda: nominal_trim(params)),
+        "initial state (ClosedLoop.initial_state, python-control static outputs)": t(
+            lambda: cl.initial_state(trim.state)
+        ),
+        "generate + load the compiled loop (compile_closed_loop)": t(
+            lambda: compile_closed_loop(cl)
+        ),
+        "engine call of one output interval (setup, first steps, result assembly)": t(
+            lambda: simulate_adaptive(cl, x0, u, DT_OUT, dt_out=DT_OUT, compiled=cc)
+        ),
+        f"engine call of {horizon:g} s (the benchmark's adaptive run)": t(
+            lambda: simulate_adaptive(cl, x0, u, horizon, dt_out=DT_OUT, compiled=cc)
+        ),
+        f"metrics of the {horizon:g}-s run (scenario_metrics)": t(
+            lambda: scenario_metrics(res, cl, sc[1])
+        ),
+        f"run_scenario of {horizon:g} s (all of the above)": t(
+            lambda: run_scenario(spec, params, gains, sc)
+        ),
+    }
+    out["engine_steps"] = res.stats["steps"]
+    out["engine_rhs_evaluations"] = res.stats["rhs_evaluations"]
+    return out
+
+
+def best_of(fn, repeat: int = 5) -> float:
+    """Least wall time [s] of ``repeat`` calls of ``fn``."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 # ---------------------------------------------------------------- memory
+# Peak memory of one run, in a fresh interpreter per engine. The child's own peak is
+# VmHWM of /proc/self/status (the high-water mark of its address space). Its
+# ru_maxrss is NOT: Linux keeps the larger of the parent's peak and the child's across
+# fork/vfork + exec, so a child of this (large) benchmark process reports this process's
+# peak (the 456 MB of the first measurement: this process's own ru_maxrss).
 MEMORY = """
-import resource, json
+import json, resource, time, tracemalloc
+
+def hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
 from fahv_analysis.simulation.scenarios import RunSpec, run_scenario
-run = run_scenario(RunSpec(1, "II", gains="retuned", horizon={h}, engine="{engine}"))
+after_imports = hwm()
+spec = RunSpec(1, "II", gains="retuned", horizon={h}, engine="{engine}")
+if {warm}:
+    run_scenario(RunSpec(1, "II", gains="retuned", horizon=1.0, engine="{engine}"))
+before_run = hwm()
+tracemalloc.start()
+run = run_scenario(spec)
+traced_peak = tracemalloc.get_traced_memory()[1] / 2**20
+tracemalloc.stop()
 print(json.dumps({{"status": run.result.status, "engine_s": run.result.stats["wall_time_s"],
-    "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+    "peak_rss_mb": hwm(), "rss_after_imports_mb": after_imports,
+    "rss_before_run_mb": before_run, "python_heap_peak_of_the_run_mb": traced_peak,
+    "ru_maxrss_mb (inherited from the parent, not this run's)":
+        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
 """
 
 
 def peak_memory(engine: str, horizon: float) -> dict:
-    code = MEMORY.format(h=horizon, engine=engine)
-    for _ in range(2):  # warm the numba cache (twice: a first save may race)
-        subprocess.run([sys.executable, "-c", code], capture_output=True, check=True)
+    """Peak memory of one ``run_scenario`` (scenario 1, case II, retuned) of ``horizon`` s in
+    a fresh interpreter: VmHWM [MB] (imports, closed loop, trim, run, metrics), the part
+    before the run, and tracemalloc's peak of the Python heap (numpy arrays included)
+    during the run."""
+    code = MEMORY.format(h=horizon, engine=engine, warm=True)
+    # warm the numba cache in a first process (compiling would count in the peak)
+    subprocess.run([sys.executable, "-c", code.replace("horizon=" + repr(horizon), "horizon=1.0")],
+                   capture_output=True, check=True)  # fmt: skip
+    code = MEMORY.format(h=horizon, engine=engine, warm=False)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -440,6 +541,19 @@ def targets(doc: dict) -> dict:
     return out
 
 
+def memory_doc() -> dict:
+    """Peak memory of one 300-s run per engine (fresh interpreters), and the target."""
+    doc: dict[str, Any] = {e: peak_memory(e, 300.0) for e in ("adaptive", "fixed-step")}
+    doc["target_mb"] = 300.0
+    doc["within_target"] = all(doc[e]["peak_rss_mb"] <= 300.0 for e in ("adaptive", "fixed-step"))
+    doc["method"] = (
+        "VmHWM of a fresh interpreter running run_scenario(s1, II, retuned, 300 s) after a "
+        "first process warmed the numba cache; ru_maxrss is inherited from the parent "
+        "across fork + exec on Linux, so it shows the benchmark process's peak instead"
+    )
+    return doc
+
+
 # ---------------------------------------------------------------- main
 def main() -> None:
     ap = argparse.ArgumentParser()
@@ -449,7 +563,22 @@ def main() -> None:
         "--control-also", type=float, nargs="*", default=[30.0],
         help="further horizons [s] with a python-control run (slow: minutes at 30 s)",
     )  # fmt: skip
+    ap.add_argument(
+        "--horizons", type=float, nargs="*", default=None,
+        help="the horizons [s] instead of 5, 30 (and 300 without --quick)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--memory-only", action="store_true",
+        help="only the peak memory of one 300-s run per engine (engines_memory.json)",
+    )  # fmt: skip
     args = ap.parse_args()
+    if args.memory_only:
+        doc = {"peak_memory_one_300s_run": memory_doc(),
+               "this_process_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+               / 1024}  # fmt: skip
+        print(json.dumps(doc, indent=1))
+        print(f"wrote {record('engines_memory', doc)}")
+        return
     S = setup()
     t = time.perf_counter()
     cb = callbacks(S)
@@ -467,6 +596,8 @@ def main() -> None:
     except ImportError:
         have_cvode = False
     horizons = [args.control_horizon, 30.0] + ([] if args.quick else [300.0])
+    if args.horizons:
+        horizons = args.horizons
     doc: dict[str, Any] = {
         "scenario": "1, case II, retuned gains, Table-2 trim",
         "reference": "scipy Radau at rtol 1e-10 (atol 1e-10 times the state scales)",
@@ -528,10 +659,9 @@ def main() -> None:
             doc["work_precision_30s"] = [public(r) for r in sweep]
             figure(sweep, RESULTS / "engines_work_precision.png")
     doc["targets"] = targets(doc)
-    if not args.quick:
-        doc["peak_memory_one_300s_run"] = {
-            e: peak_memory(e, 300.0) for e in ("adaptive", "fixed-step")
-        }
+    if have_adaptive:
+        doc["fixed_costs_of_one_short_run_s"] = fixed_costs(S, args.control_horizon)
+    doc["peak_memory_one_300s_run"] = memory_doc()
     doc["this_process_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     path = record("engines_quick" if args.quick else "engines", doc)
     print(f"wrote {path}")

@@ -457,8 +457,8 @@ def validate_specs(specs: Sequence[Any], scenarios: dict) -> None:
 
 
 def add_run_time_args(parser: argparse.ArgumentParser) -> None:
-    """``--horizon``, ``--rtol``, ``--atol``, ``--step``, ``--dt-out`` of the simulation
-    commands."""
+    """``--horizon``, ``--rtol``, ``--atol``, ``--dt-out`` of the simulation commands, and
+    ``--step`` (the fixed-step engine's) in a group of its own, "expert options"."""
     parser.add_argument(
         "--horizon",
         type=number_type("positive", "s"),
@@ -469,31 +469,38 @@ def add_run_time_args(parser: argparse.ArgumentParser) -> None:
         "--rtol",
         type=number_type("positive"),
         default=DEFAULT_RTOL,
-        help=f"relative local error tolerance of the adaptive engine, dimensionless "
-        f"(default {DEFAULT_RTOL:g}; in [1e-13, 0.1])",
+        help="relative local error tolerance of the adaptive engine, dimensionless: a step "
+        "is accepted when, for every state x_i, its error estimate is at most ATOL_i + "
+        "RTOL * max(|x_i| at the step's start, at its end); RTOL is relative to the state "
+        f"itself, in its own unit (default {DEFAULT_RTOL:g}; in [1e-13, 0.1])",
     )
     parser.add_argument(
         "--atol",
         type=number_type("positive"),
         default=None,
-        help="absolute local error tolerance of the adaptive engine as a fraction of each "
-        "state's typical magnitude: a state's tolerance is ATOL times its scale, in its "
-        "unit (1e4 ft/s for V, 1e5 ft for h, 0.05 rad for gamma, 0.1 rad for alpha, 0.1 "
-        "rad/s for Q, 1e-3 for sigma; as the blocks declare them); "
-        "default: --rtol",
-    )
-    parser.add_argument(
-        "--step",
-        type=number_type("positive", "s"),
-        default=2e-3,
-        help="expert option: step of the fixed-step engine (--engine fixed-step) [s] "
-        "(default 0.002; ignored by the adaptive engine)",
+        help="absolute local error tolerance of the adaptive engine, dimensionless: a "
+        "fraction of each state's typical magnitude s_i as its block declares it, i.e. "
+        "ATOL_i = ATOL * s_i in the state's unit (s_i: 1e4 ft/s for V and V_r, 1e5 ft for "
+        "h and h_r, 10 ft/s^2 for dV_r/dt, 100 ft/s for dh_r/dt, 0.05 rad for gamma, 0.1 "
+        "rad for alpha, 0.1 rad/s for Q, 1 for eta1 and the modal rates, 0.1 for eta2 and "
+        "eta3, 1e-3 for the sigma states, 1 for the other controller states); in the "
+        "scaled states x_i / s_i, ATOL is absolute and RTOL relative. Default: --rtol",
     )
     parser.add_argument(
         "--dt-out",
         type=number_type("positive", "s"),
         default=0.1,
         help="output interval [s] (default 0.1)",
+    )
+    expert = parser.add_argument_group(
+        "expert options", "the fixed-step engine (--engine fixed-step), the benchmark's baseline"
+    )
+    expert.add_argument(
+        "--step",
+        type=number_type("positive", "s"),
+        default=2e-3,
+        help="step of the fixed-step engine [s] (default 0.002; ignored by the adaptive "
+        "and python-control engines)",
     )
 
 
