@@ -3,9 +3,10 @@ the fixed-step engine at 4 ms? Retuned gains, scenario 1, case I, seed 7: the ru
 side-by-side comparison (compare/) with the largest difference are re-run with tight
 references (adaptive rtol 1e-9 and 1e-10, fixed-step 1 ms and 0.5 ms).
 
-    .venv/bin/python benchmarks/phi_saturation_check.py A F [N]
+    .venv/bin/python benchmarks/phi_saturation_check.py A F [RUNS [N]]
 
-A, F: the runs.jsonl of the adaptive and fixed-step 4-ms comparison campaigns.
+A, F: the runs.jsonl of the adaptive and fixed-step 4-ms comparison campaigns; RUNS:
+run numbers to add (comma-separated) to the N (default 3) with the largest difference.
 """
 
 import json
@@ -28,12 +29,14 @@ def rows(path):
 
 
 A, F = rows(sys.argv[1]), rows(sys.argv[2])
-n = int(sys.argv[3]) if len(sys.argv) > 3 else 3
+extra = [int(k) for k in sys.argv[3].split(",")] if len(sys.argv) > 3 else []
+n = int(sys.argv[4]) if len(sys.argv) > 4 else 3
 key = "saturation.phi.total_time_s"
-diff = sorted(((abs(A[k][key] - F[k][key]), k) for k in A if k in F), reverse=True)
+diff = sorted(((abs(A[k][key] - F[k][key]), k) for k in A if k in F), reverse=True)[:n]
+diff += [(abs(A[k][key] - F[k][key]), k) for k in extra if k not in [r for _, r in diff]]
 params, gains = default_parameters(), load_gains("retuned")
 runs = {}
-for d, k in diff[:n]:
+for d, k in diff:
     sample = sample_uncertainty(0.3, 7, k)
     res = {
         "campaign adaptive rtol 1e-6": A[k][key],

@@ -388,8 +388,10 @@ def test_run_spec_bounds_are_bad_input_with_the_reason():
 
     scenarios = load_scenarios()
     for spec, match in (
-        (RunSpec(1, "I", step=1e-9), "steps is too many"),
-        (RunSpec(1, "I", horizon=1e9), "steps is too many"),
+        # the step bound is the fixed-step engine's (the default engine ignores --step)
+        (RunSpec(1, "I", engine="fixed-step", step=1e-9), "steps is too many"),
+        (RunSpec(1, "I", engine="fixed-step", horizon=1e9), "steps is too many"),
+        (RunSpec(1, "I", horizon=1e9), "output samples is too many"),
         (RunSpec(1, "I", dt_out=1e-6), "output samples is too many"),
         (RunSpec(1, "I", sigma0=float("nan")), "sigma0 must be a finite number"),
         (RunSpec(1, "I", horizon=-1.0), "horizon must be > 0"),
@@ -397,7 +399,10 @@ def test_run_spec_bounds_are_bad_input_with_the_reason():
         with pytest.raises(BadInput, match=match):
             spec.validate(scenarios)
     # the largest allowed run is accepted
-    RunSpec(1, "I", step=300.0 / MAX_STEPS, dt_out=300.0 / MAX_OUTPUT_SAMPLES).validate(scenarios)
+    RunSpec(
+        1, "I", engine="fixed-step", step=300.0 / MAX_STEPS, dt_out=300.0 / MAX_OUTPUT_SAMPLES
+    ).validate(scenarios)
+    RunSpec(1, "I", step=1e-9).validate(scenarios)  # the adaptive engine (default) takes no step
 
 
 def test_an_untrimmable_nominal_point_is_an_analysis_answer(params):

@@ -201,10 +201,9 @@ class RunSpec:
     gains : str
         Gain-set name (``paper``, ``retuned``) or file.
     engine : str
-        ``adaptive``, ``fixed-step`` or ``control`` (:data:`ENGINES`; ``fast`` is read as
-        ``fixed-step``). This record's default is ``fast`` (the fixed-step engine) for the
-        runs built directly (errata, diagnosis, feasibility section); the commands, the
-        scenario batches and the Monte Carlo campaigns default to ``adaptive``.
+        ``adaptive`` (the default, as in the commands, the scenario batches and the Monte
+        Carlo campaigns), ``fixed-step`` or ``control`` (:data:`ENGINES`; ``fast`` is read
+        as ``fixed-step``).
     horizon : float or None
         Override of the scenario's horizon [s].
     step : float
@@ -222,7 +221,7 @@ class RunSpec:
     case: str
     design: str | None = None
     gains: str = "paper"
-    engine: str = "fast"
+    engine: str = "adaptive"
     horizon: float | None = None
     step: float = DEFAULT_STEP
     dt_out: float = 0.05
@@ -329,6 +328,48 @@ def plugin_gains(gains: str) -> str | None:
     return None if gains == "paper" else gains
 
 
+#: one-entry caches of what every run of a campaign shares (the nominal model's trim and
+#: the controller configuration): ``(key objects..., value)``, hits by identity of the
+#: frozen parameter and gain objects (a campaign's worker reuses them for all its runs)
+_TRIM_CACHE: list[tuple[Any, ...]] = []
+_CONFIG_CACHE: list[tuple[Any, ...]] = []
+
+
+def nominal_trim(params: ParameterSet) -> Any:
+    """The Table-2 trim of the nominal model of ``params`` (computed once per parameter
+    object: :class:`~fahv_analysis.params.ParameterSet` is frozen).
+
+    Parameters
+    ----------
+    params : ParameterSet
+        Nominal vehicle parameters.
+
+    Returns
+    -------
+    TrimResult
+        :func:`~fahv_analysis.trim.trim_level_flight` at the nominal ``V``, ``h``,
+        ``gamma``.
+    """
+    if _TRIM_CACHE and _TRIM_CACHE[0][0] is params:
+        return _TRIM_CACHE[0][1]
+    nom = params.nominal
+    trim = trim_level_flight(nom.V, nom.h, nom.gamma, params)
+    _TRIM_CACHE[:] = [(params, trim)]
+    return trim
+
+
+def _controller_config(design: str, gains: GainSet, params: ParameterSet) -> Any:
+    """:func:`~fahv_analysis.system.closed_loop.controller_config`, once per (design, gain
+    object, parameter object): all frozen, so the configuration is the same."""
+    if _CONFIG_CACHE:
+        d, g, p, cfg = _CONFIG_CACHE[0]
+        if d == design and g is gains and p is params:
+            return cfg
+    cfg = controller_config(design, gains, params)
+    _CONFIG_CACHE[:] = [(design, gains, params, cfg)]
+    return cfg
+
+
 def scenario_closed_loop(
     spec: RunSpec,
     params: ParameterSet,
@@ -367,7 +408,7 @@ def scenario_closed_loop(
             zeta_f=sc.zeta_f,
             qbar_c=sc.qbar_c,
         ).closed_loop
-    cfg = controller_config(design, gains, params)
+    cfg = _controller_config(design, gains, params)
     return build_closed_loop(
         design,
         plant,
@@ -417,8 +458,7 @@ def run_scenario(
         gains = load_gains(spec.gains)
     cl = scenario_closed_loop(spec, params, gains, scenarios)
     sc = scenarios[spec.scenario]
-    nom = params.nominal
-    trim = trim_level_flight(nom.V, nom.h, nom.gamma, params)
+    trim = nominal_trim(params)
     if not trim.ok:
         raise NotTrimmable(f"the nominal Table-2 trim failed: {trim.reason}")
     x0 = cl.initial_state(trim.state, sigma_phi=spec.sigma0, sigma_delta_e=spec.sigma0)

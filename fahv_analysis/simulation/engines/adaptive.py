@@ -514,6 +514,20 @@ def _integrate(ctx, x0, u, t_end, dt_out, n_out, h0, h_max, atol, rtol, max_step
     info[3] = n_ev
 
 
+#: the kernels of this module compiled per generated loop: loop module name -> module
+_SPECIALIZED: dict[str, object] = {}
+
+
+def _engine(cc: CompiledLoop):
+    """This module's kernels bound to the loop of ``cc`` (specialized once per process and
+    loop: the specialization reads and hashes this module's source)."""
+    key = cc.module.__name__
+    engine = _SPECIALIZED.get(key)
+    if engine is None:
+        engine = _SPECIALIZED[key] = cc.specialize(sys.modules[__name__])
+    return engine
+
+
 def simulate_adaptive(
     cl: ClosedLoop,
     x0: np.ndarray,
@@ -592,7 +606,7 @@ def simulate_adaptive(
     ev_new = np.zeros(max_events, dtype=np.int64)
     info = np.zeros(N_INFO, dtype=np.int64)
     wall = time.perf_counter()
-    engine = cc.specialize(sys.modules[__name__])
+    engine = _engine(cc)
     engine._integrate(cc.p, x0, u, float(t_end), float(dt_out), n_out,
                float(first_step), float(max_step), atol_v, float(rtol), int(max_steps),
                out_t, out_x, out_sig, ev_t, ev_mode, ev_old, ev_new, info)  # fmt: skip

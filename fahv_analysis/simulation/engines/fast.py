@@ -61,6 +61,10 @@ def logged_signals(compiled: CompiledLoop, sig: np.ndarray) -> np.ndarray:
     return out
 
 
+#: the kernels of :mod:`.sdirk` compiled per generated loop: loop module name -> module
+_SPECIALIZED: dict[str, object] = {}
+
+
 def simulate_fast(
     cl: ClosedLoop,
     x0: np.ndarray,
@@ -129,7 +133,9 @@ def simulate_fast(
     info = np.zeros(9, dtype=np.int64)
     xscale = state_scales(cc)
     atol = rtol * xscale
-    engine = cc.specialize(sdirk)
+    engine = _SPECIALIZED.get(cc.module.__name__)
+    if engine is None:  # once per process and loop (specializing hashes the template)
+        engine = _SPECIALIZED[cc.module.__name__] = cc.specialize(sdirk)
     t_wall = time.perf_counter()
     engine._integrate(
         x0,
