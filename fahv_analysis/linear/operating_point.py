@@ -39,12 +39,13 @@ from fahv_analysis.linear.types import OperatingPoint
 from fahv_analysis.system.block import (
     ROLE_ADAPTIVE,
     ROLE_FILTER,
+    ROLE_INTEGRAL,
     ROLE_PLANT,
     ROLE_REFERENCE,
     ROLE_ROBUST,
     interconnect_states,
 )
-from fahv_analysis.system.blocks.saturation import LINEAR
+from fahv_analysis.system.blocks.saturation import LINEAR, SATURATED_HIGH, SATURATED_LOW
 from fahv_analysis.system.closed_loop import ClosedLoop
 from fahv_analysis.system.compiled import CompiledLoop, compile_closed_loop
 from fahv_analysis.trim import TrimResult
@@ -72,24 +73,53 @@ def fpa_step_gain(
 
 
 def _unknown_indices(cl: ClosedLoop) -> np.ndarray:
-    """The states solved for: adaptive weights and command filters (declared roles)."""
+    """The states solved for: adaptive weights, command filters and integrators of the
+    tracking errors (declared roles; the integrators only while they are live,
+    :func:`_live_integrators`)."""
     return np.array(
         [
             e.index
             for e in interconnect_states(cl.system)
-            if e.spec.roles & {ROLE_ADAPTIVE, ROLE_FILTER}
+            if e.spec is not None and e.spec.roles & {ROLE_ADAPTIVE, ROLE_FILTER, ROLE_INTEGRAL}
         ],
         dtype=np.int64,
     )
 
 
+_SATURATION_BRANCHES = frozenset({SATURATED_LOW, LINEAR, SATURATED_HIGH})
+
+
 def _linear_modes(cc: CompiledLoop) -> np.ndarray:
-    """Branches with the saturations held linear, everything else following the state."""
+    """Branches with the saturations held linear (and every switch that follows a
+    saturation, such as the anti-windup of an integrator), everything else following the
+    state."""
     modes = cc.auto_modes()
     for s in cc.layout.blocks:
-        if s.spec.kind == "saturation":
-            modes[s.m[0] : s.m[1]] = LINEAR
+        k = s.m[0]
+        for sw in s.spec.switches:
+            if s.spec.kind == "saturation" or set(sw.branches) == _SATURATION_BRANCHES:
+                modes[k] = LINEAR
+            k += 1
     return modes
+
+
+def _live_integrators(
+    cc: CompiledLoop, entries, x: np.ndarray, u: np.ndarray, modes: np.ndarray
+) -> list[int]:
+    """The integral-action states whose rate is not identically zero at ``(x, u)`` (a
+    switched-off integrator has a zero row of the Jacobian: it stays at its initial value
+    and is not solved for). Rows by complex step over every state and input."""
+    idx = [e.index for e in entries if e.spec is not None and ROLE_INTEGRAL in e.spec.roles]
+    live = []
+    for i in idx:
+        row = []
+        for vec, j in [(0, j) for j in range(len(x))] + [(1, j) for j in range(len(u))]:
+            xc, uc = x.astype(complex), u.astype(complex)
+            (xc if vec == 0 else uc)[j] += 1j * COMPLEX_STEP
+            row.append(cc.evaluate(xc, uc, modes)[0][i].imag)
+        if np.any(np.asarray(row) != 0.0):
+            live.append(i)
+    return live
 
 
 def closed_loop_operating_point(
@@ -143,6 +173,10 @@ def closed_loop_operating_point(
     for block, value in held.items():
         x[robust[block]] = value
     unknown = _unknown_indices(cl)
+    linear_modes = _linear_modes(cc)
+    live = set(_live_integrators(cc, entries, x, u, linear_modes))
+    integrals = {e.index for e in entries if e.spec is not None and ROLE_INTEGRAL in e.spec.roles}
+    unknown = np.array([i for i in unknown if i not in integrals or i in live], dtype=np.int64)
     V, h = trim.V, trim.h
     external = cl.reference == "external"
     inputs = list(cl.system.input_labels)
@@ -156,7 +190,6 @@ def closed_loop_operating_point(
     altitude_refs = [
         e.index for e in entries if ROLE_REFERENCE in e.spec.roles and e.spec.signal == "h_d"
     ]
-    linear_modes = _linear_modes(cc)
 
     def assemble(z):
         xx = x.astype(z.dtype)
@@ -197,6 +230,8 @@ def closed_loop_operating_point(
     ga = cl.config.gains.altitude
     k_gamma = fpa_step_gain(ga.k_gamma, ga.a_gamma)
     z0[0], z0[1] = V, h + V * trim.alpha / (k_gamma * ga.k_h)
+    if live:  # integral action: no steady error of what is integrated (z_h = 0)
+        z0[1] = h
     # filters start at their commands given the guess (one evaluation per stage)
     filters = [e for e in entries if ROLE_FILTER in e.spec.roles]
     for e in filters:
@@ -227,6 +262,14 @@ def closed_loop_operating_point(
     }
     outside = {"xi_phi": abs(z_v) >= g.velocity.psi_V, "xi_delta_e": abs(s_q) >= g.altitude.psi_Q}
     rates = {block: float(xdot[robust[block]]) for block in held}
+    for e in entries:
+        if e.spec is not None and ROLE_INTEGRAL in e.spec.roles:
+            label = f"{e.block}_{e.spec.name}"
+            if e.index in live:
+                offsets[label] = float(xs[e.index])
+            else:  # switched off: held at its initial value
+                held[label] = float(xs[e.index])
+                rates[label] = float(xdot[e.index])
     reason = ""
     if not np.isfinite(res) or res > tol:
         reason = f"no closed-loop equilibrium found (scaled residual {res:.3g})"

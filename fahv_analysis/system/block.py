@@ -58,8 +58,11 @@ ROLE_ROBUST = "robust term"
 ROLE_SIGMA = "auxiliary sigma"
 ROLE_VANISHING = "vanishing at equilibrium"
 ROLE_FLEXIBLE = "flexible mode"
+#: an integrator of a tracking error (integral action): solved for at an equilibrium,
+#: where the integrated error vanishes (:mod:`fahv_analysis.linear.operating_point`)
+ROLE_INTEGRAL = "integral action"
 ROLES = (ROLE_PLANT, ROLE_REFERENCE, ROLE_FILTER, ROLE_ADAPTIVE, ROLE_ROBUST, ROLE_SIGMA,
-         ROLE_VANISHING, ROLE_FLEXIBLE)  # fmt: skip
+         ROLE_VANISHING, ROLE_FLEXIBLE, ROLE_INTEGRAL)  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,9 @@ block each, over scalar kernels:
 - **integral action in the guidance** (``guidance``, replacing (37)):
   ``gamma_d = (-k_h z_h - s_I k_Ih xi_h + h_d')/V`` with ``xi_h' = z_h = h - h_d``, frozen
   (anti-windup by conditional integration) while an input saturates (phi and/or delta_e,
-  chosen by the design file).
+  chosen by the design file). The state xi_h has the role "integral action": an operating
+  point solves for it (z_h = 0 there). With ``s_I = 0`` it stays 0 (its dynamics vanish
+  and the linearization removes it).
 - **reference governor on the velocity command** (``governor``): the scenario's speed
   reference (V_r, V_r') passes through ``V_g' = clip(V_r' + k_g (V_r - V_g), lo, hi)``
   with ``hi = a_hi(V, h) - g h_d'/V - m + k_z (V - V_g)`` and
@@ -42,6 +44,7 @@ import numpy as np
 from fahv_analysis.kernel import kernel
 from fahv_analysis.system.block import (
     AUTO,
+    ROLE_INTEGRAL,
     ROLE_REFERENCE,
     BlockSpec,
     StateSpec,
@@ -261,7 +264,8 @@ def alpha_feedforward_block(
 
 @kernel
 def integral_guidance_update(t, x, u, p, modes, xdot):
-    """``xi_h' = z_h`` unless an input saturates; ``u = [h, h_d, h_d', V, phi_c,
+    """``xi_h' = z_h`` unless an input saturates or the integral is switched off
+    (``s_I = 0``: xi_h stays 0); ``u = [h, h_d, h_d', V, phi_c,
     delta_e_c]``, ``p = [k_h, k_Ih, s_I, phi_lo, phi_hi, de_lo, de_hi, freeze_phi,
     freeze_de]``, ``modes`` the branches of the two commands."""
     m_phi = modes[0]
@@ -270,7 +274,7 @@ def integral_guidance_update(t, x, u, p, modes, xdot):
     m_de = modes[1]
     if m_de == AUTO:
         m_de = saturation_mode(u[5], p[5], p[6])
-    frozen = integral_frozen(m_phi, m_de, p[7], p[8])
+    frozen = integral_frozen(m_phi, m_de, p[7], p[8]) or p[2] < 0.5  # or switched off
     xdot[0] = altitude_integral_rate(u[0], u[1], frozen)
 
 
@@ -351,7 +355,16 @@ def integral_guidance_block(
         name=name,
         inputs=("h", "h_d", "h_d_dot", "V", "phi_c", "delta_e_c"),
         outputs=("gamma_d", "xi_h"),
-        states=(StateSpec("xi_h", 1.0, initial=0.0, signal="xi_h", label="xi_h [ft s]"),),
+        states=(
+            StateSpec(
+                "xi_h",
+                1.0,
+                initial=0.0,
+                roles={ROLE_INTEGRAL},
+                signal="xi_h",
+                label="xi_h [ft s]",
+            ),
+        ),  # fmt: skip
         params=prm,
         packed=tuple(prm),
         update=integral_guidance_update,
