@@ -40,7 +40,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     gain_sets = gain_list(args.gains)
     if args.with_design and not args.all:
         raise BadInput("--with-design applies only with --all (use --design for one run)")
-    plugins = [d for d in args.with_design if is_plugin_design(d)]
+    from fahv_analysis.system.closed_loop import EXTENSION_DESIGNS
+
+    # a column each: plug-in designs and the designs beyond the paper (constrained-ff)
+    plugins = [d for d in args.with_design if is_plugin_design(d) or d in EXTENSION_DESIGNS]
     if len(plugins) != len(args.with_design):
         raise BadInput("--with-design: the paper's designs already run with --all")
     if is_plugin_design(args.design):
@@ -205,8 +208,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="DESIGN",
-        help="with --all, also run scenarios 1-4 x cases I, II of this plug-in design "
-        "(repeatable; a claims-table column each)",
+        help="with --all, also run scenarios 1-4 x cases I, II of this plug-in design or "
+        "constrained-ff (repeatable; a claims-table column each)",
     )
     p.add_argument(
         "--gains",

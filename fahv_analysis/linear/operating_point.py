@@ -45,7 +45,7 @@ from fahv_analysis.system.block import (
     ROLE_ROBUST,
     interconnect_states,
 )
-from fahv_analysis.system.blocks.saturation import LINEAR, SATURATED_HIGH, SATURATED_LOW
+from fahv_analysis.system.blocks.saturation import LINEAR
 from fahv_analysis.system.closed_loop import ClosedLoop
 from fahv_analysis.system.compiled import CompiledLoop, compile_closed_loop
 from fahv_analysis.trim import TrimResult
@@ -86,20 +86,12 @@ def _unknown_indices(cl: ClosedLoop) -> np.ndarray:
     )
 
 
-_SATURATION_BRANCHES = frozenset({SATURATED_LOW, LINEAR, SATURATED_HIGH})
-
-
 def _linear_modes(cc: CompiledLoop) -> np.ndarray:
-    """Branches with the saturations held linear (and every switch that follows a
-    saturation, such as the anti-windup of an integrator), everything else following the
-    state."""
+    """Branches with the saturations held linear, everything else following the state."""
     modes = cc.auto_modes()
     for s in cc.layout.blocks:
-        k = s.m[0]
-        for sw in s.spec.switches:
-            if s.spec.kind == "saturation" or set(sw.branches) == _SATURATION_BRANCHES:
-                modes[k] = LINEAR
-            k += 1
+        if s.spec.kind == "saturation":
+            modes[s.m[0] : s.m[1]] = LINEAR
     return modes
 
 

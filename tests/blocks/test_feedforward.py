@@ -61,12 +61,19 @@ def test_governor_follows_the_reference_inside_the_limits_and_clips_outside():
 def test_integral_guidance_freezes_while_an_input_saturates():
     blk = integral_guidance_block(2.0, 0.3, 1.0, (0.1, 1.2), (-0.26, 0.26))
     x = np.array([5.0])
-    inside = np.array([85010.0, 85000.0, 0.0, 7846.0, 0.5, 0.1])
+    # h, h_d, h_d', V, phi_c, delta_e_c, phi, delta_e (applied = command: linear)
+    inside = np.array([85010.0, 85000.0, 0.0, 7846.0, 0.5, 0.1, 0.5, 0.1])
     assert blk.dynamics(0.0, x, inside)[0] == pytest.approx(10.0)
-    for k, v in ((4, 1.3), (5, -0.3)):
+    for k, v, limit in ((4, 1.3, 1.2), (5, -0.3, -0.26)):
         sat = inside.copy()
-        sat[k] = v
+        sat[k], sat[k + 2] = v, limit  # the saturation block's output on its limit branch
         assert blk.dynamics(0.0, x, sat)[0] == 0.0
+    # the command alone past the limit does not freeze: the saturation's branch decides
+    ahead = inside.copy()
+    ahead[4], ahead[6] = 1.2000001, 1.2000001  # saturation still held linear in a step
+    assert blk.dynamics(0.0, x, ahead)[0] == pytest.approx(10.0)
+    off = integral_guidance_block(2.0, 0.3, 0.0, (0.1, 1.2), (-0.26, 0.26))
+    assert off.dynamics(0.0, x, inside)[0] == 0.0  # switched off: xi_h stays put
     g = blk.output(0.0, x, inside)[0]
     assert g == pytest.approx((-2.0 * 10.0 - 0.3 * 5.0 + 0.0) / 7846.0)
     with pytest.raises(BlockParameterError, match="0 or 1"):
@@ -126,3 +133,13 @@ def test_alpha_feedforward_removes_the_startup_kick(ff_loop, nominal_trim):
     assert s["alpha_star"] == pytest.approx(nominal_trim.alpha, abs=1e-9)
     assert abs(s["S_alpha"]) < 1e-9 and abs(s["Q_d"]) < 1e-8
     assert s["V_d"] == s["V_r"] == nominal_trim.V and s["xi_h"] == 0.0
+
+
+def test_anti_windup_has_no_switching_surface_of_its_own(params, gains):
+    """The anti-windup follows the saturation blocks' branches: the constrained-ff loop
+    has exactly the mode entries and surfaces of the paper's constrained loop (no second
+    entry on the surfaces phi_c = limit, delta_e_c = limit)."""
+    ff = compile_closed_loop(build_closed_loop("constrained-ff", params, gains))
+    paper = compile_closed_loop(build_closed_loop("constrained", params, gains))
+    assert ff.n_modes == paper.n_modes
+    assert [s.label for s in ff.surfaces] == [s.label for s in paper.surfaces]

@@ -14,9 +14,12 @@ block each, over scalar kernels:
 - **integral action in the guidance** (``guidance``, replacing (37)):
   ``gamma_d = (-k_h z_h - s_I k_Ih xi_h + h_d')/V`` with ``xi_h' = z_h = h - h_d``, frozen
   (anti-windup by conditional integration) while an input saturates (phi and/or delta_e,
-  chosen by the design file). The state xi_h has the role "integral action": an operating
-  point solves for it (z_h = 0 there). With ``s_I = 0`` it stays 0 (its dynamics vanish
-  and the linearization removes it).
+  chosen by the design file). "Saturates" is read from the saturation blocks' outputs
+  (applied input != command), so the anti-windup switches on the saturation's own branch,
+  at the same located event, instead of carrying a second mode entry on the same
+  switching surface (such a second entry switched one step after the first). The state
+  xi_h has the role "integral action": an operating point solves for it (z_h = 0 there).
+  With ``s_I = 0`` it stays 0 (its dynamics vanish and the linearization removes it).
 - **reference governor on the velocity command** (``governor``): the scenario's speed
   reference (V_r, V_r') passes through ``V_g' = clip(V_r' + k_g (V_r - V_g), lo, hi)``
   with ``hi = a_hi(V, h) - g h_d'/V - m + k_z (V - V_g)`` and
@@ -43,13 +46,10 @@ import numpy as np
 
 from fahv_analysis.kernel import kernel
 from fahv_analysis.system.block import (
-    AUTO,
     ROLE_INTEGRAL,
     ROLE_REFERENCE,
     BlockSpec,
     StateSpec,
-    SurfaceSpec,
-    SwitchSpec,
     make_system,
 )
 from fahv_analysis.system.blocks.base import (
@@ -58,13 +58,6 @@ from fahv_analysis.system.blocks.base import (
     check_finite,
     check_limits,
     check_positive,
-)
-from fahv_analysis.system.blocks.saturation import (
-    LINEAR,
-    SATURATED_HIGH,
-    SATURATED_LOW,
-    saturation_guard,
-    saturation_mode,
 )
 
 
@@ -125,9 +118,14 @@ def altitude_integral_rate(h, h_d, frozen):
 
 
 @kernel
-def integral_frozen(mode_phi, mode_de, freeze_phi, freeze_de):
-    """Whether the altitude integrator is frozen, from the saturation branches."""
-    return (freeze_phi > 0.5 and mode_phi != LINEAR) or (freeze_de > 0.5 and mode_de != LINEAR)
+def integral_frozen(phi_c, phi, de_c, de, freeze_phi, freeze_de):
+    """Whether the altitude integrator is frozen: an input it watches is saturated, i.e.
+    the applied input (the saturation block's output on its branch) differs from the
+    command. Reading the saturation's own output, the anti-windup switches exactly when
+    the saturation does (one mode entry per switching surface, no event of its own)."""
+    sat_phi = phi_c.real != phi.real
+    sat_de = de_c.real != de.real
+    return (freeze_phi > 0.5 and sat_phi) or (freeze_de > 0.5 and sat_de)
 
 
 @kernel
@@ -265,16 +263,9 @@ def alpha_feedforward_block(
 @kernel
 def integral_guidance_update(t, x, u, p, modes, xdot):
     """``xi_h' = z_h`` unless an input saturates or the integral is switched off
-    (``s_I = 0``: xi_h stays 0); ``u = [h, h_d, h_d', V, phi_c,
-    delta_e_c]``, ``p = [k_h, k_Ih, s_I, phi_lo, phi_hi, de_lo, de_hi, freeze_phi,
-    freeze_de]``, ``modes`` the branches of the two commands."""
-    m_phi = modes[0]
-    if m_phi == AUTO:
-        m_phi = saturation_mode(u[4], p[3], p[4])
-    m_de = modes[1]
-    if m_de == AUTO:
-        m_de = saturation_mode(u[5], p[5], p[6])
-    frozen = integral_frozen(m_phi, m_de, p[7], p[8]) or p[2] < 0.5  # or switched off
+    (``s_I = 0``: xi_h stays 0); ``u = [h, h_d, h_d', V, phi_c, delta_e_c, phi,
+    delta_e]``, ``p = [k_h, k_Ih, s_I, freeze_phi, freeze_de]``."""
+    frozen = integral_frozen(u[4], u[6], u[5], u[7], p[3], p[4]) or p[2] < 0.5
     xdot[0] = altitude_integral_rate(u[0], u[1], frozen)
 
 
@@ -283,30 +274,6 @@ def integral_guidance_output(t, x, u, p, modes, y):
     """``[gamma_d, xi_h]``."""
     y[0] = flight_path_command_integral(u[0], u[1], u[2], u[3], x[0], p[0], p[1], p[2])
     y[1] = x[0]
-
-
-@kernel
-def integral_guidance_modes(t, x, u, p, modes):
-    """The branches of the commands phi_c, delta_e_c against their limits."""
-    modes[0] = saturation_mode(u[4], p[3], p[4])
-    modes[1] = saturation_mode(u[5], p[5], p[6])
-
-
-@kernel
-def integral_guidance_guard(q, old, new, x0, x, u, p):
-    """The limit being crossed by command ``q``."""
-    if q == 0:
-        return saturation_guard(0, old, new, x0, x, u[4:5], p[3:5])
-    return saturation_guard(0, old, new, x0, x, u[5:6], p[5:7])
-
-
-@kernel
-def integral_guidance_surfaces(t, x, u, p, w):
-    """``[phi_c - phi_hi, phi_c - phi_lo, de_c - de_hi, de_c - de_lo]``."""
-    w[0] = u[4].real - p[4]
-    w[1] = u[4].real - p[3]
-    w[2] = u[5].real - p[6]
-    w[3] = u[5].real - p[5]
 
 
 def integral_guidance_block(
@@ -320,7 +287,9 @@ def integral_guidance_block(
     name: str = "guidance",
 ) -> control.NonlinearIOSystem:
     """Guidance with integral action and anti-windup: inputs ``h, h_d, h_d_dot, V,
-    phi_c, delta_e_c``; state ``xi_h`` [ft s]; outputs ``gamma_d, xi_h``.
+    phi_c, delta_e_c, phi, delta_e`` (commanded and applied inputs: the integrator is
+    frozen while they differ, i.e. while the saturation block is on a limit branch);
+    state ``xi_h`` [ft s]; outputs ``gamma_d, xi_h``.
 
     Parameters
     ----------
@@ -331,7 +300,8 @@ def integral_guidance_block(
     enabled : {0, 1}
         ``s_I``.
     phi_limits, delta_e_limits : (float, float)
-        Saturation limits of the commands (Table 3) that decide the anti-windup.
+        Saturation limits of the commands (Table 3); checked, recorded on the block (the
+        anti-windup reads the saturation's output instead of comparing with them).
     freeze_phi, freeze_delta_e : {0, 1}
         Freeze the integrator while phi / delta_e saturates.
     name : str
@@ -344,16 +314,15 @@ def integral_guidance_block(
     plo, phi_hi = check_limits(name, "phi_limits", *phi_limits)
     dlo, dhi = check_limits(name, "delta_e_limits", *delta_e_limits)
     prm = {
-        "k_h": k_h, "k_ih": k_ih, "s_i": _switch(name, "s_I", enabled), "phi_lo": plo,
-        "phi_hi": phi_hi, "de_lo": dlo, "de_hi": dhi,
+        "k_h": k_h, "k_ih": k_ih, "s_i": _switch(name, "s_I", enabled),
         "freeze_phi": _switch(name, "freeze_phi", freeze_phi),
         "freeze_de": _switch(name, "freeze_delta_e", freeze_delta_e),
+        "phi_lo": plo, "phi_hi": phi_hi, "de_lo": dlo, "de_hi": dhi,
     }  # fmt: skip
-    branches = (SATURATED_LOW, LINEAR, SATURATED_HIGH)
     spec = BlockSpec(
         kind="integral guidance",
         name=name,
-        inputs=("h", "h_d", "h_d_dot", "V", "phi_c", "delta_e_c"),
+        inputs=("h", "h_d", "h_d_dot", "V", "phi_c", "delta_e_c", "phi", "delta_e"),
         outputs=("gamma_d", "xi_h"),
         states=(
             StateSpec(
@@ -366,23 +335,10 @@ def integral_guidance_block(
             ),
         ),  # fmt: skip
         params=prm,
-        packed=tuple(prm),
+        packed=("k_h", "k_ih", "s_i", "freeze_phi", "freeze_de"),
         update=integral_guidance_update,
         output=integral_guidance_output,
         direct_inputs=("h", "h_d", "h_d_dot", "V"),
-        switches=(
-            SwitchSpec(f"anti-windup phi_c ({name})", branches),
-            SwitchSpec(f"anti-windup delta_e_c ({name})", branches),
-        ),
-        surfaces=(
-            SurfaceSpec("phi_c at its upper limit (anti-windup)", "input", 4),
-            SurfaceSpec("phi_c at its lower limit (anti-windup)", "input", 4),
-            SurfaceSpec("delta_e_c at its upper limit (anti-windup)", "input", 5),
-            SurfaceSpec("delta_e_c at its lower limit (anti-windup)", "input", 5),
-        ),
-        mode=integral_guidance_modes,
-        guard=integral_guidance_guard,
-        surface_values=integral_guidance_surfaces,
         description="guidance with integral action",
     )
     return make_system(spec)
