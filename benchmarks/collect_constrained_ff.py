@@ -1,0 +1,112 @@
+"""Collect the constrained-ff design's numbers (issue 16 part 3) into one results file.
+
+Reads the outputs of the package's own commands (nothing is recomputed here except
+maxima over the stored time histories):
+
+- ``fahv simulate --all --no-extra --with-design constrained-ff --out SIM``: the survival
+  table per scenario x case (max|z_V| against the governed reference V_d and against the
+  scenario's reference V_r, max|z_h| overall / after 10 s / after 30 s, departure time)
+  and the claims-table column (``claims.json``);
+- ``fahv montecarlo --design constrained-ff --worst-case --out MC``: departure fraction,
+  Wilson interval, worst cases;
+- ``fahv margins --design constrained-ff --out MARGINS``: envelope-minimum margins;
+- ``fahv verify --design constrained-ff --out VERIFY``: the certified decay rate.
+
+Usage::
+
+    python benchmarks/collect_constrained_ff.py SIM MC MARGINS VERIFY OUT.json
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def _history_maxima(run_dir: Path) -> dict:
+    d = np.load(run_dir / "history.npz", allow_pickle=True)
+    t = d["t"]
+    names = [str(s) for s in d["signal_names"]]
+    states = [str(s) for s in d["state_names"]]
+    sig, x = d["signals"], d["x"]
+
+    def col(name):
+        if name in names:
+            return sig[:, names.index(name)]
+        return x[:, states.index(name)]
+
+    z_h = col("h") - col("h_d")
+    out = {}
+    for tag, t0 in (("", 0.0), ("_after_10s", 10.0), ("_after_30s", 30.0)):
+        k = t >= t0
+        out[f"max_abs_z_h{tag}"] = float(np.max(np.abs(z_h[k]))) if k.any() else None
+        out[f"max_abs_z_V{tag}"] = float(np.max(np.abs(col("z_V")[k]))) if k.any() else None
+        if "V_r" in names:  # against the scenario's reference, ahead of the governor
+            e = col("V") - col("V_r")
+            out[f"max_abs_V_minus_V_r{tag}"] = float(np.max(np.abs(e[k]))) if k.any() else None
+    return out
+
+
+def survival(sim: Path) -> dict:
+    table = {}
+    for run_dir in sorted(sim.glob("s*_case*_constrained-ff_paper")):
+        m = json.loads((run_dir / "metrics.json").read_text())["metrics"]
+        row = {
+            "status": m["status"],
+            "t_end_s": m["t_end_s"],
+            "departure_time_s": m.get("departure_time_s"),
+            "message": m["message"],
+            "phi_saturation_s": m["saturation"]["phi"]["total_time_s"],
+            "delta_e_saturation_s": m["saturation"]["delta_e"]["total_time_s"],
+            "wall_time_s": m.get("wall_time_s"),
+        }
+        row.update(_history_maxima(run_dir))
+        table[run_dir.name.split("_constrained")[0]] = row
+    return table
+
+
+def main(argv: list[str]) -> int:
+    sim, mc, margins, verify, out = (Path(a) for a in argv[1:6])
+    doc: dict = {"design": "constrained-ff", "gains": "paper"}
+    doc["survival"] = survival(sim)
+    claims = json.loads((sim / "claims.json").read_text())
+    doc["claims_column"] = {
+        r["claim"]: {
+            "ours": r["ours"].get("constrained-ff"),
+            "verdict": r["verdict"].get("constrained-ff"),
+            "reason": r["reason"].get("constrained-ff"),
+        }
+        for r in claims
+    }
+    stats = json.loads((mc / "statistics.json").read_text())["statistics"]
+    doc["montecarlo"] = {
+        k: stats.get(k)
+        for k in ("runs", "departed", "departed_fraction", "departed_fraction_ci95",
+                  "status_counts", "departure_time_s")
+    }  # fmt: skip
+    res = mc / "result.json"
+    if res.is_file():
+        r = json.loads(res.read_text())
+        doc["montecarlo"]["wall_time_s"] = r.get("wall_time_s")
+        doc["worst_case"] = r.get("worst_case")
+    summ = json.loads((margins / "margins_summary.json").read_text())
+    doc["margins"] = {
+        k: summ.get(k) for k in ("grid", "points", "trimmable", "status", "worst_case", "wall_time_s")
+    }
+    lyap = json.loads((verify / "lyapunov_constrained-ff_nominal.json").read_text())
+    doc["certificate_nominal"] = {
+        "eps_per_s": lyap["claims"]["eps"],
+        "solver": lyap["solver"],
+        "spectral_decay_rate_per_s": lyap["metadata"]["spectral_decay_rates"],
+        "states": lyap["metadata"]["state_names"],
+    }
+    Path(out).write_text(json.dumps(doc, indent=2, default=str) + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv))
