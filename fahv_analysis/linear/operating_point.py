@@ -39,6 +39,7 @@ from fahv_analysis.linear.types import OperatingPoint
 from fahv_analysis.system.block import (
     ROLE_ADAPTIVE,
     ROLE_FILTER,
+    ROLE_INTEGRAL,
     ROLE_PLANT,
     ROLE_REFERENCE,
     ROLE_ROBUST,
@@ -72,12 +73,14 @@ def fpa_step_gain(
 
 
 def _unknown_indices(cl: ClosedLoop) -> np.ndarray:
-    """The states solved for: adaptive weights and command filters (declared roles)."""
+    """The states solved for: adaptive weights, command filters and integrators of the
+    tracking errors (declared roles; the integrators only while they are live,
+    :func:`_live_integrators`)."""
     return np.array(
         [
             e.index
             for e in interconnect_states(cl.system)
-            if e.spec.roles & {ROLE_ADAPTIVE, ROLE_FILTER}
+            if e.spec is not None and e.spec.roles & {ROLE_ADAPTIVE, ROLE_FILTER, ROLE_INTEGRAL}
         ],
         dtype=np.int64,
     )
@@ -90,6 +93,25 @@ def _linear_modes(cc: CompiledLoop) -> np.ndarray:
         if s.spec.kind == "saturation":
             modes[s.m[0] : s.m[1]] = LINEAR
     return modes
+
+
+def _live_integrators(
+    cc: CompiledLoop, entries, x: np.ndarray, u: np.ndarray, modes: np.ndarray
+) -> list[int]:
+    """The integral-action states whose rate is not identically zero at ``(x, u)`` (a
+    switched-off integrator has a zero row of the Jacobian: it stays at its initial value
+    and is not solved for). Rows by complex step over every state and input."""
+    idx = [e.index for e in entries if e.spec is not None and ROLE_INTEGRAL in e.spec.roles]
+    live = []
+    for i in idx:
+        row = []
+        for vec, j in [(0, j) for j in range(len(x))] + [(1, j) for j in range(len(u))]:
+            xc, uc = x.astype(complex), u.astype(complex)
+            (xc if vec == 0 else uc)[j] += 1j * COMPLEX_STEP
+            row.append(cc.evaluate(xc, uc, modes)[0][i].imag)
+        if np.any(np.asarray(row) != 0.0):
+            live.append(i)
+    return live
 
 
 def closed_loop_operating_point(
@@ -143,6 +165,10 @@ def closed_loop_operating_point(
     for block, value in held.items():
         x[robust[block]] = value
     unknown = _unknown_indices(cl)
+    linear_modes = _linear_modes(cc)
+    live = set(_live_integrators(cc, entries, x, u, linear_modes))
+    integrals = {e.index for e in entries if e.spec is not None and ROLE_INTEGRAL in e.spec.roles}
+    unknown = np.array([i for i in unknown if i not in integrals or i in live], dtype=np.int64)
     V, h = trim.V, trim.h
     external = cl.reference == "external"
     inputs = list(cl.system.input_labels)
@@ -156,7 +182,6 @@ def closed_loop_operating_point(
     altitude_refs = [
         e.index for e in entries if ROLE_REFERENCE in e.spec.roles and e.spec.signal == "h_d"
     ]
-    linear_modes = _linear_modes(cc)
 
     def assemble(z):
         xx = x.astype(z.dtype)
@@ -197,6 +222,8 @@ def closed_loop_operating_point(
     ga = cl.config.gains.altitude
     k_gamma = fpa_step_gain(ga.k_gamma, ga.a_gamma)
     z0[0], z0[1] = V, h + V * trim.alpha / (k_gamma * ga.k_h)
+    if live:  # integral action: no steady error of what is integrated (z_h = 0)
+        z0[1] = h
     # filters start at their commands given the guess (one evaluation per stage)
     filters = [e for e in entries if ROLE_FILTER in e.spec.roles]
     for e in filters:
@@ -227,6 +254,14 @@ def closed_loop_operating_point(
     }
     outside = {"xi_phi": abs(z_v) >= g.velocity.psi_V, "xi_delta_e": abs(s_q) >= g.altitude.psi_Q}
     rates = {block: float(xdot[robust[block]]) for block in held}
+    for e in entries:
+        if e.spec is not None and ROLE_INTEGRAL in e.spec.roles:
+            label = f"{e.block}_{e.spec.name}"
+            if e.index in live:
+                offsets[label] = float(xs[e.index])
+            else:  # switched off: held at its initial value
+                held[label] = float(xs[e.index])
+                rates[label] = float(xdot[e.index])
     reason = ""
     if not np.isfinite(res) or res > tol:
         reason = f"no closed-loop equilibrium found (scaled residual {res:.3g})"
