@@ -40,7 +40,8 @@ def test_bad_parameter_file_is_one_line_error(tmp_path, capsys):
 
 
 def test_envelope_writes_table_and_map(tmp_path, capsys):
-    assert main(["envelope", "--grid", "6x5", "--out", str(tmp_path)]) == 0
+    args = ["envelope", "--grid", "6x5", "--formats", "png,svg", "--out", str(tmp_path)]
+    assert main(args) == 0
     rows = list(csv.DictReader((tmp_path / "envelope.csv").open()))
     assert len(rows) == 30
     for row in rows:
@@ -48,6 +49,7 @@ def test_envelope_writes_table_and_map(tmp_path, capsys):
             assert row["reason"]
     for name in ("envelope.png", "envelope.svg", "envelope_summary.json"):
         assert (tmp_path / name).stat().st_size > 0
+    assert not (tmp_path / "envelope.pdf").exists()  # only the formats asked for
 
 
 def test_params_flag_round_trip(tmp_path, params, capsys):

@@ -19,7 +19,7 @@ def test_margins_writes_tables_and_maps_and_resumes(tmp_path, capsys):
     for r in rows:
         if r["status"] != "ok":
             assert r["reason"]
-    for name in ("map_disk_alpha.png", "map_disk_alpha.svg", "map_delay_margin_s.svg"):
+    for name in ("map_disk_alpha.png", "map_delay_margin_s.png"):
         assert (tmp_path / name).stat().st_size > 0
     # the second run reuses every point
     assert main([*args, "--no-maps"]) == 0

@@ -78,9 +78,32 @@ def test_pgf_compiles_in_latex(tmp_path):
     assert _pdfinfo(tmp_path / "doc.pdf")["Pages"] == "1"
 
 
-def test_report_style_is_unchanged(tmp_path):
+def test_report_style_writes_png_by_default(tmp_path):
     paths = save_figure(_figure(), tmp_path / "r")
-    assert sorted(p.suffix for p in paths) == [".png", ".svg"]
+    assert [p.suffix for p in paths] == [".png"]
+    with figure_style("report", 1, ("svg", "png", "svg")):
+        paths = save_figure(_figure(), tmp_path / "v")
+    assert [p.suffix for p in paths] == [".svg", ".png"]
+    with figure_style("paper", 1, ("png",)):
+        paths = save_figure(_figure(), tmp_path / "p")
+    assert [p.suffix for p in paths] == [".png"]
+    with pytest.raises(ValueError, match="figure format 'jpg'"), figure_style(formats=("jpg",)):
+        pass
+
+
+def test_cli_formats(tmp_path, capsys):
+    """``--formats``: the files written; a bad name is bad input (exit 2, nothing run)."""
+    from fahv_analysis.cli import main
+
+    out = tmp_path / "env"
+    assert main(["envelope", "--grid", "3x3", "--formats", "pdf,png", "--out", str(out)]) == 0
+    assert sorted(p.suffix for p in out.glob("envelope.*")) == [".csv", ".pdf", ".png"]
+    capsys.readouterr()
+    bad = tmp_path / "bad"
+    assert main(["envelope", "--grid", "3x3", "--formats", "png,jpg", "--out", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "--formats" in err and "'jpg'" in err and len(err.strip().splitlines()) == 1
+    assert not bad.exists()
 
 
 def test_bad_style_and_columns():

@@ -374,7 +374,7 @@ def test_cli_simulate_short(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     (label,) = out
     assert label == "s3_caseII_constrained_paper" and out[label]["status"] == "ok"
-    assert (tmp_path / "figures" / "s3_constrained_paper_tracking.svg").stat().st_size > 0
+    assert (tmp_path / "figures" / "s3_constrained_paper_tracking.png").stat().st_size > 0
 
 
 def test_run_spec_bounds_are_bad_input_with_the_reason():

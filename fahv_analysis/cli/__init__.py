@@ -17,6 +17,9 @@ Conventions shared by every sub-command:
   fonts at the width of one column or, with ``--columns 2``, of the text
   (:mod:`fahv_analysis.figures.style`); the diagram in the compact, legend-free TikZ
   style with signal names as math, plus its picture-only file to ``\\input``.
+- ``--formats png,svg,pdf,pgf`` (the same commands, and ``report``): the figure files
+  written, each figure drawn once and saved once per format; default PNG (the report
+  style) or PDF and PGF (``--style paper``); ``fahv report --paper`` adds SVG and PDF.
 - Numbers: option values may be negative (``--h -1e6`` as well as ``--h=-1e6``); every
   number is checked (finite, sign, upper bounds on sizes with the reason) when the
   command line is parsed.
@@ -82,6 +85,7 @@ from fahv_analysis.cli.common import (
     EXIT_OK,
     CommandFailed,
     Parser,
+    add_formats_arg,
     add_style_args,
     check_output_dir,
     run_command,
@@ -141,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_verbosity(p, argparse.SUPPRESS)
     for name in FIGURE_COMMANDS:
         add_style_args(sub.choices[name])
+        add_formats_arg(sub.choices[name], "png; pdf,pgf with --style paper")
     add_style_args(sub.choices["diagram"], what="the TikZ output")
     return parser
 

@@ -275,6 +275,49 @@ def add_common_options(
 #: ``--style`` names (fahv_analysis.figures.style.STYLES, kept here so that ``fahv --help``
 #: needs no matplotlib)
 FIGURE_STYLES = ("report", "paper")
+#: ``--formats`` names (fahv_analysis.figures.style.FIGURE_FORMATS, for the same reason)
+FIGURE_FORMATS = ("png", "svg", "pdf", "pgf")
+
+
+def formats_type(text: str) -> tuple[str, ...]:
+    """``--formats``: comma-separated figure formats (:data:`FIGURE_FORMATS`), at least one.
+
+    Parameters
+    ----------
+    text : str
+        The option's value, e.g. ``png,svg,pdf``.
+    """
+    out: list[str] = []
+    for part in text.split(","):
+        fmt = part.strip().lower()
+        if fmt not in FIGURE_FORMATS:
+            raise argparse.ArgumentTypeError(
+                f"unknown figure format {part.strip()!r} in {text!r}; "
+                f"choose from {','.join(FIGURE_FORMATS)}"
+            )
+        if fmt not in out:
+            out.append(fmt)
+    return tuple(out)
+
+
+def add_formats_arg(parser: argparse.ArgumentParser, default_help: str) -> None:
+    """``--formats png,svg,pdf,pgf`` for a command that writes matplotlib figures.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    default_help : str
+        What the default is, for ``--help``.
+    """
+    parser.add_argument(
+        "--formats",
+        type=formats_type,
+        default=None,
+        metavar="FMT[,FMT..]",
+        help="figure file formats, comma-separated, of png, svg, pdf, pgf (each figure is "
+        f"drawn once and written once per format; default: {default_help})",
+    )
 
 
 def add_style_args(parser: argparse.ArgumentParser, *, what: str = "figures") -> None:
@@ -283,8 +326,8 @@ def add_style_args(parser: argparse.ArgumentParser, *, what: str = "figures") ->
         "--style",
         choices=FIGURE_STYLES,
         default="report",
-        help=f"{what}: 'report' (PNG and SVG for screens, the default) or 'paper' (vector "
-        "PDF and PGF with LaTeX fonts, sized to a journal column; see --columns)",
+        help=f"{what}: 'report' (for screens, the default) or 'paper' (vector PDF and PGF "
+        "with LaTeX fonts, sized to a journal column; see --columns)",
     )
     parser.add_argument(
         "--columns",
@@ -563,10 +606,12 @@ def run_command(args: argparse.Namespace) -> int:
     prog = f"fahv {args.command}"
     t0 = time.perf_counter()
     try:
-        if getattr(args, "style", "report") == "paper":
+        style = getattr(args, "style", "report")
+        formats = getattr(args, "formats", None)
+        if style == "paper" or formats is not None:
             from fahv_analysis.figures.style import figure_style
 
-            with figure_style("paper", args.columns):
+            with figure_style(style, getattr(args, "columns", 1), formats):
                 code = int(args.func(args) or 0)
         else:
             code = int(args.func(args) or 0)

@@ -9,6 +9,7 @@ from pathlib import Path
 from fahv_analysis.cli.common import (
     add_common_options,
     add_executor_args,
+    add_formats_arg,
     check_gain_sets,
     check_output_dir,
     gain_list,
@@ -29,6 +30,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.cache is None:
         check_output_dir(Path("reports") / "out" / "cache", "the default --cache directory")
     params_file = str(args.params) if args.params else None
+    formats = args.formats or ("png",)
+    if args.paper:
+        formats = (*formats, *(f for f in ("svg", "pdf") if f not in formats))
     run_dir = build_report(
         args.out,
         quick=args.quick,
@@ -39,6 +43,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         cache_root=args.cache,
         progress=not args.no_progress and verbosity() > QUIET,
         self_contained=args.self_contained,
+        formats=formats,
     )
     if args.json:
         print(
@@ -60,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run what the report needs (provenance, diagram, trim envelope, the "
         "scenarios with their convergence check and claims table, the errata, margins over "
         "the envelope, certificates and bounds) and write a self-contained index.html, the "
-        "same as report.md, figures (SVG, PDF, PNG) and tables (CSV) under "
+        "same as report.md, figures (PNG; SVG and PDF too with --paper) and tables (CSV) under "
         "reports/out/<run-id>/. Stages are cached by a hash of their inputs: a second run "
         "with nothing changed reuses them, an interrupted one resumes.",
     )
@@ -90,5 +95,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="one index.html with every figure inlined (several MB; default: the page "
         "shows the figures in figures/ beside it and opens fast)",
     )
+    p.add_argument(
+        "--paper",
+        action="store_true",
+        help="paper mode: vector figures (SVG and PDF) besides the PNG files",
+    )
+    add_formats_arg(p, "png")
     add_common_options(p, json_flag=True)
     p.set_defaults(func=cmd_report)

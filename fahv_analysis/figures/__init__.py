@@ -6,7 +6,8 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-DEFAULT_FORMATS = ("png", "svg")
+#: Formats of the report style (PNG; ``--formats`` adds vector ones).
+DEFAULT_FORMATS = ("png",)
 
 
 def save_figure(
@@ -27,7 +28,9 @@ def save_figure(
     stem : str or Path
         Output path without suffix.
     formats : tuple of str, optional
-        File formats (default: PNG and SVG for the report, PDF and PGF for ``paper``).
+        File formats (default: those of the active
+        :func:`~fahv_analysis.figures.style.figure_style`: the command's ``--formats``, else
+        PNG for the report style, PDF and PGF for ``paper``).
     dpi : int
         Resolution of raster formats [dots per inch].
     style : {"report", "paper"}, optional
@@ -40,11 +43,20 @@ def save_figure(
         Default: the active style's. Paper style: one column (3.5 in) or the text
         width (7.16 in).
     """
-    from fahv_analysis.figures.style import PAPER_FORMATS, active_style, check_style, paper_size
+    from fahv_analysis.figures.style import (
+        PAPER_FORMATS,
+        active_formats,
+        active_style,
+        check_style,
+        paper_size,
+    )
 
-    style = check_style(active_style()[0] if style is None else style)
+    active = active_style()[0]
+    style = check_style(active if style is None else style)
     columns = active_style()[1] if columns is None else columns
-    if formats is None:
+    if formats is None and style == active:
+        formats = active_formats()
+    elif formats is None:
         formats = PAPER_FORMATS if style == "paper" else DEFAULT_FORMATS
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)

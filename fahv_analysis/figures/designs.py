@@ -50,7 +50,7 @@ def quantity_figure(
     return fig
 
 
-def write_comparison_figures(doc: dict[str, Any], out: Path, formats=("svg", "pdf", "png")):
+def write_comparison_figures(doc: dict[str, Any], out: Path, formats=None):
     """One figure per quantity of :data:`fahv_analysis.studies.design_comparison.QUANTITIES`
     into ``out/<quantity>.<fmt>``; returns ``quantity -> stem``.
 
@@ -60,8 +60,9 @@ def write_comparison_figures(doc: dict[str, Any], out: Path, formats=("svg", "pd
         The comparison (:func:`~fahv_analysis.studies.design_comparison.compare_designs`).
     out : Path
         Directory of the figures.
-    formats : tuple of str
-        File formats.
+    formats : tuple of str, optional
+        Figure file formats (default: those of the active figure style, the command's
+        ``--formats``).
     """
     from fahv_analysis.studies.design_comparison import QUANTITIES, quantity_values
 
@@ -75,6 +76,6 @@ def write_comparison_figures(doc: dict[str, Any], out: Path, formats=("svg", "pd
             vals = {k: (None if k in notes else v) for k, v in vals.items()}
         fig = quantity_figure(vals, label, unit, better, notes)
         stem = Path(out) / key
-        save_figure(fig, stem, tuple(formats))
+        save_figure(fig, stem, None if formats is None else tuple(formats))
         stems[key] = stem
     return stems

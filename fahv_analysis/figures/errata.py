@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fahv_analysis.figures import DEFAULT_FORMATS, save_figure
+from fahv_analysis.figures import save_figure
 from fahv_analysis.paper.errata import ErrataResult, e13_figure, sigma_figure
 
 #: the scenario pairs (constrained / unconstrained) and the cases drawn for E1
@@ -30,7 +30,7 @@ def e1_stem(scenario: int, case: str, gains: str) -> str:
 
 
 def write_errata_figures(
-    result: ErrataResult, out: str | Path, formats: tuple[str, ...] = DEFAULT_FORMATS
+    result: ErrataResult, out: str | Path, formats: tuple[str, ...] | None = None
 ) -> list[Path]:
     """E1: sigma, phi_c and z_V of the three designs for scenarios 1/2 and 3/4, cases I
     and II, every gain set (:func:`e1_stem`); E13: ``e13_sigma``.
@@ -41,8 +41,9 @@ def write_errata_figures(
         From :func:`fahv_analysis.paper.errata.run_errata`.
     out : str or Path
         Directory of the figures.
-    formats : tuple of str
-        Figure formats.
+    formats : tuple of str, optional
+        Figure file formats (default: those of the active figure style, the command's
+        ``--formats``).
 
     Returns
     -------

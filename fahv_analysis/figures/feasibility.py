@@ -131,7 +131,7 @@ def envelope_overlay_figure(study: FeasibilityStudy, title: str = "") -> Figure:
 
 
 def write_feasibility_figures(
-    study: FeasibilityStudy, out: Path, formats: tuple[str, ...] = ("png", "svg")
+    study: FeasibilityStudy, out: Path, formats: tuple[str, ...] | None = None
 ) -> list[Path]:
     """Draw and save the study's figures: ``feasibility_s<N>_case<C>.<fmt>`` (deficit
     history) per run and ``feasibility_envelope.<fmt>``. Returns the paths.
@@ -142,8 +142,9 @@ def write_feasibility_figures(
         The study.
     out : Path
         Output directory.
-    formats : tuple of str
-        Figure file formats.
+    formats : tuple of str, optional
+        Figure file formats (default: those of the active figure style, the command's
+        ``--formats``).
     """
     from fahv_analysis.figures import save_figure
 

@@ -31,6 +31,11 @@ STYLES = ("report", "paper")
 COLUMN_WIDTHS_IN = {1: 3.5, 2: 7.16}
 #: Vector formats written for papers.
 PAPER_FORMATS = ("pdf", "pgf")
+#: Formats written for the report style (PNG: what the HTML report and a screen show;
+#: vector formats on request, ``--formats png,svg,pdf``).
+REPORT_FORMATS = ("png",)
+#: Every file format ``--formats`` accepts (matplotlib names).
+FIGURE_FORMATS = ("png", "svg", "pdf", "pgf")
 #: Largest height of a paper figure [in] (a page's text height, 9 in, less a caption).
 MAX_HEIGHT_IN = 8.0
 
@@ -67,21 +72,52 @@ def check_style(style: str) -> str:
     return style
 
 
-_ACTIVE: contextvars.ContextVar[tuple[str, int]] = contextvars.ContextVar(
-    "fahv_figure_style", default=("report", 1)
+def check_formats(formats: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """``formats`` as a tuple when each is one of :data:`FIGURE_FORMATS` (duplicates
+    dropped, order kept), else ``ValueError`` naming them.
+
+    Parameters
+    ----------
+    formats : sequence of str
+        File formats (matplotlib names).
+    """
+    out: list[str] = []
+    for fmt in formats:
+        if fmt not in FIGURE_FORMATS:
+            raise ValueError(
+                f"unknown figure format {fmt!r}; choose from {', '.join(FIGURE_FORMATS)}"
+            )
+        if fmt not in out:
+            out.append(fmt)
+    return tuple(out)
+
+
+_ACTIVE: contextvars.ContextVar[tuple[str, int, tuple[str, ...] | None]] = contextvars.ContextVar(
+    "fahv_figure_style", default=("report", 1, None)
 )
 
 
 def active_style() -> tuple[str, int]:
     """The ``(style, columns)`` of the innermost :func:`figure_style` (default report)."""
-    return _ACTIVE.get()
+    return _ACTIVE.get()[:2]
+
+
+def active_formats() -> tuple[str, ...]:
+    """The file formats of the innermost :func:`figure_style`: its ``formats``, else
+    :data:`PAPER_FORMATS` in the paper style and :data:`REPORT_FORMATS` otherwise."""
+    style, _, formats = _ACTIVE.get()
+    if formats is not None:
+        return formats
+    return PAPER_FORMATS if style == "paper" else REPORT_FORMATS
 
 
 @contextlib.contextmanager
-def figure_style(style: str = "report", columns: int = 1) -> Iterator[None]:
+def figure_style(
+    style: str = "report", columns: int = 1, formats: tuple[str, ...] | None = None
+) -> Iterator[None]:
     """Context in which figures are built and saved in ``style`` (matplotlib rcParams,
     restored on exit); :func:`~fahv_analysis.figures.save_figure` inside it uses
-    ``style`` and ``columns`` unless told otherwise.
+    ``style``, ``columns`` and ``formats`` unless told otherwise.
 
     Parameters
     ----------
@@ -89,8 +125,13 @@ def figure_style(style: str = "report", columns: int = 1) -> Iterator[None]:
         The style (:data:`STYLES`).
     columns : {1, 2}
         Paper style: one column (3.5 in) or the text width (7.16 in).
+    formats : tuple of str, optional
+        File formats written by ``save_figure`` (:data:`FIGURE_FORMATS`; default
+        :data:`PAPER_FORMATS` for ``paper``, :data:`REPORT_FORMATS` otherwise).
     """
     check_style(style)
+    if formats is not None:
+        formats = check_formats(formats)
     if columns not in COLUMN_WIDTHS_IN:
         raise ValueError(f"columns must be 1 or 2, got {columns!r}")
     rc = PAPER_RC if style == "paper" else {}
@@ -98,7 +139,7 @@ def figure_style(style: str = "report", columns: int = 1) -> Iterator[None]:
         import logging
 
         logging.getLogger("fontTools").setLevel(logging.ERROR)
-    token = _ACTIVE.set((style, columns))
+    token = _ACTIVE.set((style, columns, formats))
     try:
         with mpl.rc_context(rc):
             yield

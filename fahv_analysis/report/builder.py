@@ -213,6 +213,7 @@ def build_report(
     cache_root: Path | None = None,
     progress: bool = True,
     self_contained: bool = False,
+    formats: tuple[str, ...] = ("png",),
 ) -> Path:
     """Run the stages and write the report; returns the report directory.
 
@@ -236,8 +237,12 @@ def build_report(
     progress : bool
         Progress bars and notes on stderr (bars only on a terminal).
     self_contained : bool
-        Figures inlined as SVG into one ``index.html`` (several MB); by default the page
-        shows the SVG files in ``figures/`` beside it, so that it opens fast.
+        Figures inlined into one ``index.html`` (several MB; SVG when written, else PNG);
+        by default the page shows the files in ``figures/`` beside it, so that it opens fast.
+    formats : tuple of str
+        Figure file formats (default PNG, what the page shows; the paper mode adds SVG and
+        PDF). Each figure is drawn once and written once per format; the formats are an
+        input of every stage's hash.
 
     Raises
     ------
@@ -245,7 +250,10 @@ def build_report(
         Before any stage runs or anything is written, when an input is missing
         (:func:`check_report_inputs`).
     """
+    from fahv_analysis.figures.style import check_formats, figure_style
+
     t_start = time.perf_counter()
+    formats = check_formats(formats)
     settings = dict(QUICK if quick else FULL)
     gain_sets = ["paper", "retuned"] if gain_sets is None else list(gain_sets)
     notes = check_report_inputs(params_file, gain_sets)
@@ -288,130 +296,134 @@ def build_report(
         )
         return stage
 
-    s_prov = done(
-        run_stage(
-            "provenance",
-            {"params": p_hash, "gains": g_hash},
-            cache_root,
-            stage_provenance(params_file, gain_sets),
+    def _run(name: str, inputs: dict[str, Any], root: Path, fn) -> StageResult:
+        return run_stage(name, {**inputs, "figure_formats": list(formats)}, root, fn)
+
+    with figure_style("report", 1, formats):
+        s_prov = done(
+            _run(
+                "provenance",
+                {"params": p_hash, "gains": g_hash},
+                cache_root,
+                stage_provenance(params_file, gain_sets),
+            )
         )
-    )
-    s_diag = done(
-        run_stage(
-            "diagram",
-            {"params": p_hash, "design": "constrained"},
-            cache_root,
-            stage_diagram(params_file),
+        s_diag = done(
+            _run(
+                "diagram",
+                {"params": p_hash, "design": "constrained"},
+                cache_root,
+                stage_diagram(params_file),
+            )
         )
-    )
-    s_env = done(
-        run_stage(
-            "envelope",
-            {"params": p_hash, "grid": settings["envelope_grid"]},
-            cache_root,
-            stage_envelope(params_file, settings["envelope_grid"]),
+        s_env = done(
+            _run(
+                "envelope",
+                {"params": p_hash, "grid": settings["envelope_grid"]},
+                cache_root,
+                stage_envelope(params_file, settings["envelope_grid"]),
+            )
         )
-    )
-    run_bar = progress_bar(
-        desc="scenario runs", unit="run", disable=not progress or None, leave=False
-    )
-    s_scen = done(
-        run_stage(
-            "scenarios",
-            {"params": p_hash, "gains": g_hash, "horizon": settings["horizon"]},
-            cache_root,
-            stage_scenarios(
-                params_file,
-                gain_sets,
-                settings["horizon"],
-                workers,
-                lambda label, doc: run_bar.update(1),
-                dask,
-            ),
+        run_bar = progress_bar(
+            desc="scenario runs", unit="run", disable=not progress or None, leave=False
         )
-    )
-    run_bar.close()
-    s_err = done(
-        run_stage(
-            "errata",
-            {
-                "params": p_hash,
-                "gains": g_hash,
-                "scenarios": s_scen.input_hash,
-                "e13_horizon": settings["e13_horizon"],
-            },
-            cache_root,
-            stage_errata(
-                params_file,
-                gain_sets,
-                s_scen.directory,
-                settings["e13_horizon"],
-                settings["horizon"],
-                workers,
-                dask,
-            ),
+        s_scen = done(
+            _run(
+                "scenarios",
+                {"params": p_hash, "gains": g_hash, "horizon": settings["horizon"]},
+                cache_root,
+                stage_scenarios(
+                    params_file,
+                    gain_sets,
+                    settings["horizon"],
+                    workers,
+                    lambda label, doc: run_bar.update(1),
+                    dask,
+                ),
+            )
         )
-    )
-    s_marg = done(
-        run_stage(
-            "margins",
-            {"params": p_hash, "gains": g_hash, "grid": settings["margins_grid"]},
-            cache_root,
-            stage_margins(params_file, gain_sets, settings["margins_grid"], workers, dask),
+        run_bar.close()
+        s_err = done(
+            _run(
+                "errata",
+                {
+                    "params": p_hash,
+                    "gains": g_hash,
+                    "scenarios": s_scen.input_hash,
+                    "e13_horizon": settings["e13_horizon"],
+                },
+                cache_root,
+                stage_errata(
+                    params_file,
+                    gain_sets,
+                    s_scen.directory,
+                    settings["e13_horizon"],
+                    settings["horizon"],
+                    workers,
+                    dask,
+                ),
+            )
         )
-    )
-    s_ver = done(
-        run_stage(
-            "verification",
-            {
-                "params": p_hash,
-                "gains": g_hash,
-                "grid": settings["verify_grid"],
-                "scenarios": s_scen.input_hash,
-            },
-            cache_root,
-            stage_verification(
-                params_file, gain_sets, settings["verify_grid"], s_scen.directory, workers, dask
-            ),
+        s_marg = done(
+            _run(
+                "margins",
+                {"params": p_hash, "gains": g_hash, "grid": settings["margins_grid"]},
+                cache_root,
+                stage_margins(params_file, gain_sets, settings["margins_grid"], workers, dask),
+            )
         )
-    )
-    mc_settings = {k: settings[k] for k in settings if k.startswith("mc_") or k == "horizon"}
-    s_mc = done(
-        run_stage(
-            "montecarlo",
-            {"params": p_hash, "gains": g_hash, **mc_settings},
-            cache_root,
-            stage_montecarlo(params_file, gain_sets, mc_settings, workers, dask),
+        s_ver = done(
+            _run(
+                "verification",
+                {
+                    "params": p_hash,
+                    "gains": g_hash,
+                    "grid": settings["verify_grid"],
+                    "scenarios": s_scen.input_hash,
+                },
+                cache_root,
+                stage_verification(
+                    params_file, gain_sets, settings["verify_grid"], s_scen.directory, workers, dask
+                ),
+            )
         )
-    )
-    feas_keys = ("horizon", "feas_dt", "feas_horizon", "feas_best", "feas_mc_samples")
-    feas_settings = {k: settings[k] for k in (*feas_keys, "ff_mc_runs")}
-    s_feas = done(
-        run_stage(
-            "feasibility",
-            {"params": p_hash, **feas_settings},
-            cache_root,
-            stage_feasibility(params_file, feas_settings),
+        mc_settings = {k: settings[k] for k in settings if k.startswith("mc_") or k == "horizon"}
+        s_mc = done(
+            _run(
+                "montecarlo",
+                {"params": p_hash, "gains": g_hash, **mc_settings},
+                cache_root,
+                stage_montecarlo(params_file, gain_sets, mc_settings, workers, dask),
+            )
         )
-    )
-    design_settings = {
-        k: settings[k]
-        for k in (
-            "horizon",
-            "margins_grid",
-            "designs_mc_runs",
-            "mc_margin_samples",
-            "mc_margin_evals",
+        feas_keys = ("horizon", "feas_dt", "feas_horizon", "feas_best", "feas_mc_samples")
+        feas_settings = {k: settings[k] for k in (*feas_keys, "ff_mc_runs")}
+        s_feas = done(
+            _run(
+                "feasibility",
+                {"params": p_hash, **feas_settings},
+                cache_root,
+                stage_feasibility(params_file, feas_settings),
+            )
         )
-    }
-    s_des = done(
-        run_stage(
-            "designs",
-            {"params": p_hash, "designs": _design_records(), **design_settings},
-            cache_root,
-            stage_designs(params_file, design_settings, workers),
+        design_settings = {
+            k: settings[k]
+            for k in (
+                "horizon",
+                "margins_grid",
+                "designs_mc_runs",
+                "mc_margin_samples",
+                "mc_margin_evals",
+            )
+        }
+        s_des = done(
+            _run(
+                "designs",
+                {"params": p_hash, "designs": _design_records(), **design_settings},
+                cache_root,
+                stage_designs(params_file, design_settings, workers),
+            )
         )
-    )
     bar.close()
 
     assets = Assets(run_dir, self_contained=self_contained)

@@ -3,7 +3,9 @@ the report directory (SVG inlined). Used by the builder and every section module
 
 from __future__ import annotations
 
+import base64
 import csv
+import html
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,7 +14,12 @@ from typing import Any
 from fahv_analysis.io import ensure_dir
 from fahv_analysis.report.stages import StageResult
 
-FIGURE_FORMATS = ("svg", "pdf", "png")
+#: What the stages pass to the figure writers: None, the formats of the active figure
+#: style, which :func:`fahv_analysis.report.builder.build_report` sets from the report's
+#: ``--formats`` (default PNG; ``--paper`` adds SVG and PDF).
+FIGURE_FORMATS = None
+#: Every format a report figure may have, in the order of its links.
+REPORT_FORMATS = ("svg", "pdf", "png")
 
 
 @dataclass
@@ -72,7 +79,7 @@ def stage_figure(stage: StageResult, stem: str, title: str, caption: str = "") -
     title, caption : str
         Figure title and caption.
     """
-    files = {fmt: stage.directory / f"{stem}.{fmt}" for fmt in FIGURE_FORMATS}
+    files = {fmt: stage.directory / f"{stem}.{fmt}" for fmt in REPORT_FORMATS}
     return {
         "title": title,
         "caption": caption,
@@ -115,7 +122,8 @@ def table_block(
 
 class Assets:
     """Copies figures and tables into the report directory; the page shows a figure's SVG
-    file (``<img>``), or embeds the SVG inline when ``self_contained``."""
+    file, else its PNG (``<img>``), or embeds it inline when ``self_contained`` (the SVG,
+    else the PNG as a data URI)."""
 
     def __init__(self, run_dir: Path, *, self_contained: bool = False):
         self.run_dir = run_dir
@@ -138,7 +146,7 @@ class Assets:
         """
         links = {}
         inline = ""
-        for fmt in FIGURE_FORMATS:
+        for fmt in REPORT_FORMATS:
             src = src_stem.with_suffix(f".{fmt}")
             if src.is_file() and src.stat().st_size > 0:
                 dst = self.fig_dir / f"{name}.{fmt}"
@@ -150,6 +158,9 @@ class Assets:
                     inline = text[start:] if start >= 0 else ""
         if not links:
             return None
+        if self.self_contained and not inline and "png" in links:
+            data = base64.b64encode((self.fig_dir / f"{name}.png").read_bytes()).decode()
+            inline = f'<img src="data:image/png;base64,{data}" alt="{html.escape(title)}">'
         src = links.get("svg") or links.get("png") or ""
         return {"title": title, "caption": caption, "links": links, "inline": inline, "src": src}
 

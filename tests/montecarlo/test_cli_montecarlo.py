@@ -23,7 +23,7 @@ def test_montecarlo_command_writes_tables_statistics_and_figures(tmp_path, capsy
     assert all(abs(float(r["s.lift.CL_alpha"])) <= 1 for r in rows)
     assert "wall_time_s" not in rows[0] and "worker" not in rows[0]
     for stem in ("mc_distributions", "mc_sensitivity"):
-        assert (out / "figures" / f"{stem}.svg").stat().st_size > 1000
+        assert (out / "figures" / f"{stem}.png").stat().st_size > 1000
     assert json.loads((out / "statistics.json").read_text())["spec"]["case"] == "II"
     assert "Monte Carlo campaign" in (out / "summary.md").read_text()
     # the second call finds everything done

@@ -33,6 +33,6 @@ def test_stage_and_section(tmp_path):
     assert len(out["constrained_ff"]) == 4 and out["constrained_ff_mc"]["runs"] == 1
     sec = section_feasibility(StageResult("feasibility", d, out, False, 0.0, "h"), Assets(tmp_path))
     assert len(sec.tables[0]["rows"]) == 8 and len(sec.figures) == 4
-    for fig in sec.figures:  # every figure as SVG and PDF (the report's rule)
-        assert {"svg", "pdf"} <= set(fig["links"])
+    for fig in sec.figures:  # every figure as PNG (the report's default formats)
+        assert set(fig["links"]) == {"png"}
     assert any("Wilson 95 % interval" in p for p in sec.paragraphs)

@@ -99,10 +99,10 @@ def test_quick_report_structure(quick_report):
         assert f.is_file() and f.stat().st_size > 0, href
     for ref in re.findall(r"\]\(((?:figures|tables)/[^)]+)\)", md):
         assert (run / ref).stat().st_size > 0, ref
-    # every figure as SVG and PDF
-    svgs = sorted(f.stem for f in (run / "figures").glob("*.svg"))
-    pdfs = sorted(f.stem for f in (run / "figures").glob("*.pdf"))
-    assert svgs and svgs == pdfs
+    # every figure once, as PNG (the default formats; --paper adds SVG and PDF)
+    pngs = sorted(f.stem for f in (run / "figures").glob("*.png"))
+    assert len(pngs) > 20
+    assert not list((run / "figures").glob("*.svg")) and not list((run / "figures").glob("*.pdf"))
     # by default the page shows the figure files beside it (opens fast): no inline SVG
     imgs = re.findall(r'<img src="([^"]+)"', html)
     assert len(imgs) > 20 and all(src.startswith("figures/") for src in imgs)
@@ -139,7 +139,7 @@ def test_montecarlo_section_matches_its_runs(quick_report):
         assert [int(r["run"]) for r in rows] == list(range(8))
         departed = sum(r["status"] != "ok" for r in rows)
         assert f"| {g} | 8 | {departed} |" in part
-        assert f"figures/mc_distributions_{g}.svg" in part
+        assert f"figures/mc_distributions_{g}.png" in part
     assert "Worst-case searches against the deterministic cases" in part
 
 

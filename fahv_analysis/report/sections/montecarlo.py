@@ -64,7 +64,7 @@ def stage_montecarlo(
             res = run_campaign(spec, d / g, params=params, gains=gains,
                                backend=make_executor(workers, dask))  # fmt: skip
             doc = summarize_campaign(res)
-            write_campaign_figures(res.directory, res.rows, doc, ("svg", "pdf", "png"))
+            write_campaign_figures(res.directory, res.rows, doc, None)
             wt = worst_case_tracking(
                 spec, res.rows, params, gains, max_evals=settings["mc_worst_evals"], out=d / g
             )
