@@ -38,7 +38,6 @@ import importlib.util
 import inspect
 import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -70,20 +69,16 @@ _INTERFACE_IMPORT = "from fahv_analysis.system.loop_interface import"
 
 def cache_directory() -> Path:
     """Where generated modules are written (module docstring); created if needed."""
-    env = os.environ.get("FAHV_CACHE_DIR")
-    if env:
-        base = Path(env)
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        base = (Path(xdg) if xdg else Path.home() / ".cache") / "fahv-analysis"
-    d = base / "loops"
+    from fahv_analysis.kernel import cache_root, fallback_cache_root
+
+    d = cache_root() / "loops"
     try:
         d.mkdir(parents=True, exist_ok=True)
         if os.access(d, os.W_OK):
             return d
     except OSError:
         pass
-    d = Path(tempfile.gettempdir()) / f"fahv-analysis-{os.getuid()}" / "loops"
+    d = fallback_cache_root() / "loops"
     d.mkdir(parents=True, exist_ok=True)
     return d
 
