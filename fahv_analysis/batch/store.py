@@ -91,6 +91,16 @@ def task_key(inputs: Any) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
+def _lock(fh) -> None:
+    """An exclusive lock on the open file ``fh`` until it is closed (POSIX ``flock``;
+    nothing where ``fcntl`` does not exist)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: appends of one process at a time
+        return
+    fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+
+
 class RowStore:
     """The append-only JSON-lines file of finished tasks (module docstring).
 
@@ -136,12 +146,15 @@ class RowStore:
         """
         ensure_dir(self.path.parent)
         line = dumps({"key": key, "code": _provenance.code_fingerprint(), "value": value})
-        if self.path.is_file() and self.path.stat().st_size:
-            with self.path.open("rb") as fh:
-                fh.seek(-1, os.SEEK_END)
-                if fh.read(1) != b"\n":  # a line cut short: ended, so it stays apart
-                    line = "\n" + line
         with self.path.open("a", encoding="utf-8") as fh:
+            # processes that append to one store (report stages run side by side) take
+            # turns: a row is never interleaved with another
+            _lock(fh)
+            if self.path.stat().st_size:
+                with self.path.open("rb") as tail:
+                    tail.seek(-1, os.SEEK_END)
+                    if tail.read(1) != b"\n":  # a line cut short: ended, so it stays apart
+                        line = "\n" + line
             fh.write(line + "\n")
             fh.flush()
             os.fsync(fh.fileno())

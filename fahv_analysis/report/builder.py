@@ -2,7 +2,9 @@
 
 Stages (each cached by a hash of its inputs, :mod:`fahv_analysis.report.stages`):
 provenance, diagram, envelope, scenarios (with the step-convergence runs, figures and the
-claims table), errata, margins, verification. The report itself reads only the stages'
+claims table), errata, margins, verification, Monte Carlo, feasibility, designs. The
+single-process stages (:data:`SIDE_STAGES`) run in a side process while the grid studies
+run on ``workers`` processes. The report itself reads only the stages'
 files; it is written as a self-contained ``index.html`` (figures inline as SVG), the same
 content as ``report.md``, every figure as SVG and PDF under ``figures/`` and the tables
 as CSV under ``tables/``, plus ``manifest.json``.
@@ -229,7 +231,10 @@ def build_report(
         Gain sets to analyse (default ``["paper", "retuned"]``).
     workers : int
         Parallel processes (or Dask workers) of the grid studies: scenarios, margins,
-        verification grid, Monte Carlo.
+        verification grid, Monte Carlo. With more than one (or Dask), the stages that run
+        in one process (:data:`SIDE_STAGES`: provenance, diagram, envelope, feasibility)
+        run in one more process beside them, so that no core idles while a grid study is
+        in one of its serial parts; with 1, everything runs in this process.
     dask : str, optional
         ``"local"`` or ``tcp://HOST:PORT``: run the grid studies on ``dask.distributed``.
     cache_root : Path, optional
@@ -299,131 +304,140 @@ def build_report(
     def _run(name: str, inputs: dict[str, Any], root: Path, fn) -> StageResult:
         return run_stage(name, {**inputs, "figure_formats": list(formats)}, root, fn)
 
-    with figure_style("report", 1, formats):
-        s_prov = done(
-            _run(
-                "provenance",
-                {"params": p_hash, "gains": g_hash},
-                cache_root,
-                stage_provenance(params_file, gain_sets),
+    feas_keys = ("horizon", "feas_dt", "feas_horizon", "feas_best", "feas_mc_samples")
+    feas_settings = {k: settings[k] for k in (*feas_keys, "ff_mc_runs")}
+    # the stages that run in one process (no grid of tasks) go to a side process, beside
+    # the grid studies, which keep ``workers`` processes busy but not every core all the
+    # time (their serial parts: trims, certificates, figures)
+    side = _side_executor(workers, dask)
+    side_stages = [
+        ("provenance", {"params": p_hash, "gains": g_hash}, (params_file, gain_sets)),
+        ("diagram", {"params": p_hash, "design": "constrained"}, (params_file,)),
+        (
+            "envelope",
+            {"params": p_hash, "grid": settings["envelope_grid"]},
+            (params_file, settings["envelope_grid"]),
+        ),
+        ("feasibility", {"params": p_hash, **feas_settings}, (params_file, feas_settings)),
+    ]
+    pending = {}
+    try:
+        for name, inputs, args in side_stages:
+            inputs = {**inputs, "figure_formats": list(formats)}
+            if side is None:
+                with figure_style("report", 1, formats):
+                    result = run_stage(name, inputs, cache_root, SIDE_STAGES[name](*args))
+                pending[name] = result
+            else:
+                pending[name] = side.submit(_side_stage, name, inputs, cache_root, args, formats)
+        with figure_style("report", 1, formats):
+            run_bar = progress_bar(
+                desc="scenario runs", unit="run", disable=not progress or None, leave=False
             )
-        )
-        s_diag = done(
-            _run(
-                "diagram",
-                {"params": p_hash, "design": "constrained"},
-                cache_root,
-                stage_diagram(params_file),
+            s_scen = done(
+                _run(
+                    "scenarios",
+                    {"params": p_hash, "gains": g_hash, "horizon": settings["horizon"]},
+                    cache_root,
+                    stage_scenarios(
+                        params_file,
+                        gain_sets,
+                        settings["horizon"],
+                        workers,
+                        lambda label, doc: run_bar.update(1),
+                        dask,
+                    ),
+                )
             )
-        )
-        s_env = done(
-            _run(
-                "envelope",
-                {"params": p_hash, "grid": settings["envelope_grid"]},
-                cache_root,
-                stage_envelope(params_file, settings["envelope_grid"]),
+            run_bar.close()
+            s_err = done(
+                _run(
+                    "errata",
+                    {
+                        "params": p_hash,
+                        "gains": g_hash,
+                        "scenarios": s_scen.input_hash,
+                        "e13_horizon": settings["e13_horizon"],
+                    },
+                    cache_root,
+                    stage_errata(
+                        params_file,
+                        gain_sets,
+                        s_scen.directory,
+                        settings["e13_horizon"],
+                        settings["horizon"],
+                        workers,
+                        dask,
+                    ),
+                )
             )
-        )
-        run_bar = progress_bar(
-            desc="scenario runs", unit="run", disable=not progress or None, leave=False
-        )
-        s_scen = done(
-            _run(
-                "scenarios",
-                {"params": p_hash, "gains": g_hash, "horizon": settings["horizon"]},
-                cache_root,
-                stage_scenarios(
-                    params_file,
-                    gain_sets,
-                    settings["horizon"],
-                    workers,
-                    lambda label, doc: run_bar.update(1),
-                    dask,
-                ),
+            s_marg = done(
+                _run(
+                    "margins",
+                    {"params": p_hash, "gains": g_hash, "grid": settings["margins_grid"]},
+                    cache_root,
+                    stage_margins(params_file, gain_sets, settings["margins_grid"], workers, dask),
+                )
             )
-        )
-        run_bar.close()
-        s_err = done(
-            _run(
-                "errata",
-                {
-                    "params": p_hash,
-                    "gains": g_hash,
-                    "scenarios": s_scen.input_hash,
-                    "e13_horizon": settings["e13_horizon"],
-                },
-                cache_root,
-                stage_errata(
-                    params_file,
-                    gain_sets,
-                    s_scen.directory,
-                    settings["e13_horizon"],
-                    settings["horizon"],
-                    workers,
-                    dask,
-                ),
+            s_ver = done(
+                _run(
+                    "verification",
+                    {
+                        "params": p_hash,
+                        "gains": g_hash,
+                        "grid": settings["verify_grid"],
+                        "scenarios": s_scen.input_hash,
+                    },
+                    cache_root,
+                    stage_verification(
+                        params_file,
+                        gain_sets,
+                        settings["verify_grid"],
+                        s_scen.directory,
+                        workers,
+                        dask,
+                    ),
+                )
             )
-        )
-        s_marg = done(
-            _run(
-                "margins",
-                {"params": p_hash, "gains": g_hash, "grid": settings["margins_grid"]},
-                cache_root,
-                stage_margins(params_file, gain_sets, settings["margins_grid"], workers, dask),
+            mc_settings = {
+                k: settings[k] for k in settings if k.startswith("mc_") or k == "horizon"
+            }
+            s_mc = done(
+                _run(
+                    "montecarlo",
+                    {"params": p_hash, "gains": g_hash, **mc_settings},
+                    cache_root,
+                    stage_montecarlo(params_file, gain_sets, mc_settings, workers, dask),
+                )
             )
-        )
-        s_ver = done(
-            _run(
-                "verification",
-                {
-                    "params": p_hash,
-                    "gains": g_hash,
-                    "grid": settings["verify_grid"],
-                    "scenarios": s_scen.input_hash,
-                },
-                cache_root,
-                stage_verification(
-                    params_file, gain_sets, settings["verify_grid"], s_scen.directory, workers, dask
-                ),
+            design_settings = {
+                k: settings[k]
+                for k in (
+                    "horizon",
+                    "margins_grid",
+                    "designs_mc_runs",
+                    "mc_margin_samples",
+                    "mc_margin_evals",
+                )
+            }
+            s_des = done(
+                _run(
+                    "designs",
+                    {"params": p_hash, "designs": _design_records(), **design_settings},
+                    cache_root,
+                    stage_designs(params_file, design_settings, workers),
+                )
             )
-        )
-        mc_settings = {k: settings[k] for k in settings if k.startswith("mc_") or k == "horizon"}
-        s_mc = done(
-            _run(
-                "montecarlo",
-                {"params": p_hash, "gains": g_hash, **mc_settings},
-                cache_root,
-                stage_montecarlo(params_file, gain_sets, mc_settings, workers, dask),
-            )
-        )
-        feas_keys = ("horizon", "feas_dt", "feas_horizon", "feas_best", "feas_mc_samples")
-        feas_settings = {k: settings[k] for k in (*feas_keys, "ff_mc_runs")}
-        s_feas = done(
-            _run(
-                "feasibility",
-                {"params": p_hash, **feas_settings},
-                cache_root,
-                stage_feasibility(params_file, feas_settings),
-            )
-        )
-        design_settings = {
-            k: settings[k]
-            for k in (
-                "horizon",
-                "margins_grid",
-                "designs_mc_runs",
-                "mc_margin_samples",
-                "mc_margin_evals",
-            )
+        side_results = {
+            name: done(r if isinstance(r, StageResult) else r.result())
+            for name, r in pending.items()
         }
-        s_des = done(
-            _run(
-                "designs",
-                {"params": p_hash, "designs": _design_records(), **design_settings},
-                cache_root,
-                stage_designs(params_file, design_settings, workers),
-            )
-        )
+    finally:
+        if side is not None:
+            side.shutdown(wait=True, cancel_futures=True)
+    s_prov, s_diag = side_results["provenance"], side_results["diagram"]
+    s_env, s_feas = side_results["envelope"], side_results["feasibility"]
+    stages.sort(key=lambda st: plan.index(st.name))
     bar.close()
 
     assets = Assets(run_dir, self_contained=self_contained)
@@ -479,6 +493,43 @@ def build_report(
         md_env.get_template("report.md.j2").render(**ctx), encoding="utf-8"
     )
     return run_dir
+
+
+#: the stages that run in one process, beside the grid studies (``build_report``)
+SIDE_STAGES = {
+    "provenance": stage_provenance,
+    "diagram": stage_diagram,
+    "envelope": stage_envelope,
+    "feasibility": stage_feasibility,
+}
+
+
+def _side_executor(workers: int, dask: str | None):
+    """The process of :data:`SIDE_STAGES` (None: in this process, with ``workers`` 1 and
+    no Dask). Spawned, not forked: a forked copy of a process that has run the
+    semidefinite programs' solver threads hangs."""
+    if workers <= 1 and dask is None:
+        return None
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+
+
+def _side_stage(
+    name: str,
+    inputs: dict[str, Any],
+    cache_root: Path,
+    args: tuple,
+    formats: tuple[str, ...],
+) -> StageResult:
+    """Run (or reuse) the side stage ``name`` in the side process (``_side_executor``)."""
+    from fahv_analysis.console import QUIET, set_verbosity
+    from fahv_analysis.figures.style import figure_style
+
+    set_verbosity(QUIET)  # the parent draws the progress
+    with figure_style("report", 1, formats):
+        return run_stage(name, inputs, cache_root, SIDE_STAGES[name](*args))
 
 
 def _design_records() -> list[dict[str, Any]]:
