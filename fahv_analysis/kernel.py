@@ -80,7 +80,11 @@ def _install_locator() -> None:
     """Put :class:`InstalledPackageLocator` first in numba's cache locators."""
     from numba.core import caching, config
 
-    base = (caching._SourceFileBackedLocatorMixin, caching._CacheLocator)
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    mixin = getattr(caching, "_SourceFileBackedLocatorMixin", None)
+    if impl is None or mixin is None or not hasattr(impl, "_locator_classes"):
+        return  # another numba: its own locators (a cache in site-packages/__pycache__)
+    base = (mixin, caching._CacheLocator)
 
     class InstalledPackageLocator(*base):
         """numba cache locator of an installed package's kernels (module docstring)."""
@@ -95,6 +99,10 @@ def _install_locator() -> None:
 
         def get_cache_path(self):
             return self._cache_path
+
+        def get_source_stamp(self):
+            # the file's content (a reinstall gives new modification times)
+            return hashlib.sha256(Path(self._py_file).read_bytes()).hexdigest()
 
         def ensure_cache_path(self):
             try:
@@ -113,7 +121,7 @@ def _install_locator() -> None:
                 return None
             return super().from_function(py_func, py_file)
 
-    locators = caching._CacheImpl._locator_classes
+    locators = impl._locator_classes
     if not any(c.__name__ == "InstalledPackageLocator" for c in locators):
         locators.insert(0, InstalledPackageLocator)
 
