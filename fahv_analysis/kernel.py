@@ -76,14 +76,19 @@ def installed_tree_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
-def _install_locator() -> None:
-    """Put :class:`InstalledPackageLocator` first in numba's cache locators."""
+#: whether the kernels of this package are cached by ``InstalledPackageLocator``
+USE_INSTALLED_LOCATOR = is_installed()
+
+
+def _install_locator():
+    """Put ``InstalledPackageLocator`` first in numba's cache locators; returns the class
+    (None with a numba whose cache internals differ: numba's own locators then)."""
     from numba.core import caching, config
 
     impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
     mixin = getattr(caching, "_SourceFileBackedLocatorMixin", None)
     if impl is None or mixin is None or not hasattr(impl, "_locator_classes"):
-        return  # another numba: its own locators (a cache in site-packages/__pycache__)
+        return None  # another numba: its own locators (site-packages/__pycache__)
     base = (mixin, caching._CacheLocator)
 
     class InstalledPackageLocator(*base):
@@ -113,7 +118,7 @@ def _install_locator() -> None:
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            if config.CACHE_DIR or not is_installed():
+            if config.CACHE_DIR or not USE_INSTALLED_LOCATOR:
                 return None
             try:
                 Path(py_file).resolve().relative_to(PACKAGE_ROOT)
@@ -122,11 +127,14 @@ def _install_locator() -> None:
             return super().from_function(py_func, py_file)
 
     locators = impl._locator_classes
-    if not any(c.__name__ == "InstalledPackageLocator" for c in locators):
-        locators.insert(0, InstalledPackageLocator)
+    for c in locators:
+        if c.__name__ == "InstalledPackageLocator":
+            return c
+    locators.insert(0, InstalledPackageLocator)
+    return InstalledPackageLocator
 
 
-if is_installed():
+if USE_INSTALLED_LOCATOR:
     _install_locator()
 
 kernel = njit(cache=True, error_model="numpy")
