@@ -663,7 +663,7 @@ def main() -> None:
         doc["fixed_costs_of_one_short_run_s"] = fixed_costs(S, args.control_horizon)
     doc["peak_memory_one_300s_run"] = memory_doc()
     doc["this_process_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    path = record("engines_quick" if args.quick else "engines", doc)
+    path = record("engines_quick" if args.quick or args.horizons else "engines", doc)
     print(f"wrote {path}")
 
 

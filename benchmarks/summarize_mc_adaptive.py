@@ -121,6 +121,36 @@ for g in ("paper", "retuned"):
         "cpu_ratio_fixed_over_adaptive (whole command, startup included)": cf / ca,
         "old_campaign_min_divided_by_per_run_wall_ratio": OLD_MIN[g] / (f / a),
     }
+cpu = D / "per_run_cpu.json"
+if cpu.exists():
+    pc = json.loads(cpu.read_text())
+    doc["per_run_cpu_one_process"] = pc
+    doc["target_3x_faster_than_the_old_campaigns"] = {
+        g: {
+            "old_campaign_min": OLD_MIN[g],
+            "cpu_ratio_fixed_over_adaptive_per_run": pc[g]["cpu_ratio_fixed_over_adaptive"],
+            "old_campaign_min_over_cpu_ratio (if all its time were per-run simulation)": OLD_MIN[g]
+            / pc[g]["cpu_ratio_fixed_over_adaptive"],
+            "measured_campaign_cpu_min (user + sys, all processes)": doc["campaigns_1000_runs"][g][
+                "gnu_time"
+            ]["cpu_s (user + sys, all processes)"]
+            / 60,
+            "measured_campaign_cpu_min_over_2 (two idle cores)": doc["campaigns_1000_runs"][g][
+                "gnu_time"
+            ]["cpu_s (user + sys, all processes)"]
+            / 120,
+            "measured_campaign_min (this machine's load)": doc["campaigns_1000_runs"][g][
+                "wall_time_min"
+            ],
+            "met_by_cpu_ratio": pc[g]["cpu_ratio_fixed_over_adaptive"] >= 3.0,
+            "met_by_measured_wall_time": doc["campaigns_1000_runs"][g]["wall_time_min"]
+            <= OLD_MIN[g] / 3,
+        }
+        for g in ("paper", "retuned")
+    }
+phi = D / "phi_saturation_check.json"
+if phi.exists():
+    doc["phi_saturation_time_check"] = json.loads(phi.read_text())
 path = record("montecarlo_adaptive", doc)
 print(json.dumps(doc, indent=1))
 print(f"wrote {path}")
