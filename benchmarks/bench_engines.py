@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -361,6 +362,41 @@ def public(rec: dict) -> dict:
     return {k: v for k, v in rec.items() if not k.startswith("_")}
 
 
+# ---------------------------------------------------------------- CPU-time ratio
+def cpu_ratio_vs_control(S, horizon: float, rtol: float = 1e-6, repeat: int = 3) -> dict:
+    """CPU time (``time.process_time``: this process only, so the other processes of a
+    shared machine do not enter, unlike the wall times above) of the adaptive engine (least
+    of ``repeat`` runs) and of python-control's ``input_output_response`` (one run) on the
+    same interconnect, tolerances and output grid, side by side."""
+    import control
+
+    from fahv_analysis.simulation.engines.adaptive import simulate_adaptive
+
+    T = np.arange(int(round(horizon / DT_OUT)) + 1) * DT_OUT
+    U = np.tile(S["u"][:, None], (1, T.size))
+    adaptive = []
+    for _ in range(repeat):
+        c = time.process_time()
+        simulate_adaptive(S["cl"], S["x0"], S["u"], horizon, rtol=rtol, dt_out=DT_OUT,
+                          compiled=S["cc"])  # fmt: skip
+        adaptive.append(time.process_time() - c)
+    c, w = time.process_time(), time.perf_counter()
+    control.input_output_response(
+        S["cl"].system, T, U, S["x0"], solve_ivp_method="LSODA",
+        solve_ivp_kwargs={"rtol": rtol, "atol": rtol * S["scales"]},
+    )  # fmt: skip
+    pc, pw = time.process_time() - c, time.perf_counter() - w
+    return {
+        "horizon_s": horizon,
+        "adaptive_cpu_s (least of the runs)": min(adaptive),
+        "adaptive_cpu_s_runs": adaptive,
+        "python_control_cpu_s": pc,
+        "python_control_wall_s": pw,
+        "ratio_cpu_time_python_control_over_adaptive": pc / min(adaptive),
+        "load_average": list(os.getloadavg()),
+    }
+
+
 # ---------------------------------------------------------------- fixed costs
 def fixed_costs(S, horizon: float = 5.0) -> dict:
     """Wall time [s] of every part of one short run (best of five; the machine is shared):
@@ -568,10 +604,22 @@ def main() -> None:
         help="the horizons [s] instead of 5, 30 (and 300 without --quick)",
     )  # fmt: skip
     ap.add_argument(
+        "--cpu-ratio-only", action="store_true",
+        help="only the CPU-time ratio python-control / adaptive at --control-horizon "
+        "(engines_cpu_ratio.json)",
+    )  # fmt: skip
+    ap.add_argument(
         "--memory-only", action="store_true",
         help="only the peak memory of one 300-s run per engine (engines_memory.json)",
     )  # fmt: skip
     args = ap.parse_args()
+    if args.cpu_ratio_only:
+        S = setup()
+        run_adaptive(S, 1.0)  # the numba cache
+        doc = {"cpu_time_ratio_vs_python_control": cpu_ratio_vs_control(S, args.control_horizon)}
+        print(json.dumps(doc, indent=1))
+        print(f"wrote {record('engines_cpu_ratio', doc)}")
+        return
     if args.memory_only:
         doc = {"peak_memory_one_300s_run": memory_doc(),
                "this_process_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -659,6 +707,8 @@ def main() -> None:
             doc["work_precision_30s"] = [public(r) for r in sweep]
             figure(sweep, RESULTS / "engines_work_precision.png")
     doc["targets"] = targets(doc)
+    if have_adaptive:
+        doc["cpu_time_ratio_vs_python_control"] = cpu_ratio_vs_control(S, args.control_horizon)
     if have_adaptive:
         doc["fixed_costs_of_one_short_run_s"] = fixed_costs(S, args.control_horizon)
     doc["peak_memory_one_300s_run"] = memory_doc()
