@@ -64,7 +64,8 @@ def loads(start: str, end: str) -> dict:
 timeline = {}
 for line in (D / "timeline.log").read_text().splitlines():
     parts = line.split()
-    timeline.setdefault(parts[1], {})[parts[0]] = parts[-6 if parts[0] == "end" else -5]
+    stamp = next(x for x in parts if re.fullmatch(r"\d{4}-\d\d-\d\dT[\d:]+", x))
+    timeline.setdefault(parts[1], {})[parts[0]] = stamp
 doc: dict = {"campaigns_1000_runs": {}, "same_session_per_run": {}}
 for g in ("paper", "retuned"):
     res = json.loads((D / f"{g}.stdout.json").read_text())
