@@ -91,6 +91,35 @@ for g in ("paper", "retuned"):
         * 60
         / res["wall_time_s"],
     }
+for g in ("paper", "retuned"):  # a second measurement with the final code, if made
+    rerun = D / f"{g}_rerun.stdout.json"
+    if not rerun.exists() or not rerun.read_text().strip():
+        continue
+    res = json.loads(rerun.read_text())
+    st = res["statistics"]
+    t0 = timeline[f"{g}_rerun"]["start"][11:19]
+    t1 = timeline[f"{g}_rerun"].get("end", "99")[11:19]
+    vals = [
+        float(line.split()[1])
+        for line in (D / "loadavg_rerun.log").read_text().splitlines()
+        if t0 <= line.split()[0] <= t1
+    ]
+    doc["campaigns_1000_runs"][f"{g} (second run, final code)"] = {
+        "wall_time_s (campaign's own)": res["wall_time_s"],
+        "wall_time_min": res["wall_time_s"] / 60,
+        "gnu_time": gnu_time(D / f"{g}_rerun.stderr.log"),
+        "load_average_during_the_run": {
+            "1-min load average, mean": statistics.mean(vals) if vals else None,
+            "min": min(vals, default=None),
+            "max": max(vals, default=None),
+        },
+        "status_counts": st["status_counts"],
+        "departed_fraction": st["departed_fraction"],
+        "departed_fraction_wilson_95": st["departed_fraction_ci95"],
+        "same_statistics_as_the_first_run": st
+        == json.loads((D / f"{g}.stdout.json").read_text())["statistics"],
+        "wall_time_ratio_old_over_new": OLD_MIN[g] * 60 / res["wall_time_s"],
+    }
 cmp = D / "compare"
 for g in ("paper", "retuned"):
     runs = {}
