@@ -64,7 +64,8 @@ def loads(start: str, end: str) -> dict:
 timeline = {}
 for line in (D / "timeline.log").read_text().splitlines():
     parts = line.split()
-    timeline.setdefault(parts[1], {})[parts[0]] = parts[-6 if parts[0] == "end" else -5]
+    stamp = next(x for x in parts if re.fullmatch(r"\d{4}-\d\d-\d\dT[\d:]+", x))
+    timeline.setdefault(parts[1], {})[parts[0]] = stamp
 doc: dict = {"campaigns_1000_runs": {}, "same_session_per_run": {}}
 for g in ("paper", "retuned"):
     res = json.loads((D / f"{g}.stdout.json").read_text())
@@ -89,6 +90,35 @@ for g in ("paper", "retuned"):
         "wall_time_ratio_old_over_new (different machine load)": OLD_MIN[g]
         * 60
         / res["wall_time_s"],
+    }
+for g in ("paper", "retuned"):  # a second measurement with the final code, if made
+    rerun = D / f"{g}_rerun.stdout.json"
+    if not rerun.exists() or not rerun.read_text().strip():
+        continue
+    res = json.loads(rerun.read_text())
+    st = res["statistics"]
+    t0 = timeline[f"{g}_rerun"]["start"][11:19]
+    t1 = timeline[f"{g}_rerun"].get("end", "99")[11:19]
+    vals = [
+        float(line.split()[1])
+        for line in (D / "loadavg_rerun.log").read_text().splitlines()
+        if t0 <= line.split()[0] <= t1
+    ]
+    doc["campaigns_1000_runs"][f"{g} (second run, final code)"] = {
+        "wall_time_s (campaign's own)": res["wall_time_s"],
+        "wall_time_min": res["wall_time_s"] / 60,
+        "gnu_time": gnu_time(D / f"{g}_rerun.stderr.log"),
+        "load_average_during_the_run": {
+            "1-min load average, mean": statistics.mean(vals) if vals else None,
+            "min": min(vals, default=None),
+            "max": max(vals, default=None),
+        },
+        "status_counts": st["status_counts"],
+        "departed_fraction": st["departed_fraction"],
+        "departed_fraction_wilson_95": st["departed_fraction_ci95"],
+        "same_statistics_as_the_first_run": st
+        == json.loads((D / f"{g}.stdout.json").read_text())["statistics"],
+        "wall_time_ratio_old_over_new": OLD_MIN[g] * 60 / res["wall_time_s"],
     }
 cmp = D / "compare"
 for g in ("paper", "retuned"):
@@ -121,6 +151,36 @@ for g in ("paper", "retuned"):
         "cpu_ratio_fixed_over_adaptive (whole command, startup included)": cf / ca,
         "old_campaign_min_divided_by_per_run_wall_ratio": OLD_MIN[g] / (f / a),
     }
+cpu = D / "per_run_cpu.json"
+if cpu.exists():
+    pc = json.loads(cpu.read_text())
+    doc["per_run_cpu_one_process"] = pc
+    doc["target_3x_faster_than_the_old_campaigns"] = {
+        g: {
+            "old_campaign_min": OLD_MIN[g],
+            "cpu_ratio_fixed_over_adaptive_per_run": pc[g]["cpu_ratio_fixed_over_adaptive"],
+            "old_campaign_min_over_cpu_ratio (if all its time were per-run simulation)": OLD_MIN[g]
+            / pc[g]["cpu_ratio_fixed_over_adaptive"],
+            "measured_campaign_cpu_min (user + sys, all processes)": doc["campaigns_1000_runs"][g][
+                "gnu_time"
+            ]["cpu_s (user + sys, all processes)"]
+            / 60,
+            "measured_campaign_cpu_min_over_2 (two idle cores)": doc["campaigns_1000_runs"][g][
+                "gnu_time"
+            ]["cpu_s (user + sys, all processes)"]
+            / 120,
+            "measured_campaign_min (this machine's load)": doc["campaigns_1000_runs"][g][
+                "wall_time_min"
+            ],
+            "met_by_cpu_ratio": pc[g]["cpu_ratio_fixed_over_adaptive"] >= 3.0,
+            "met_by_measured_wall_time": doc["campaigns_1000_runs"][g]["wall_time_min"]
+            <= OLD_MIN[g] / 3,
+        }
+        for g in ("paper", "retuned")
+    }
+phi = D / "phi_saturation_check.json"
+if phi.exists():
+    doc["phi_saturation_time_check"] = json.loads(phi.read_text())
 path = record("montecarlo_adaptive", doc)
 print(json.dumps(doc, indent=1))
 print(f"wrote {path}")
