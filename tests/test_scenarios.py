@@ -298,6 +298,17 @@ def test_c8_needs_the_contrast():
     assert r.verdict["g"] == "partly reproduced (S2 vs S1, case II)"
 
 
+def test_c8_of_a_plug_in_design_names_the_design_not_erratum_e1():
+    """A plug-in column reads the design's own runs of S2/S4 (no unconstrained variant):
+    bounded there is 'not reproduced', explained without the paper's auxiliary systems."""
+    runs = {(s, c, "lqr", "paper"): _fake_metrics() for s in (1, 2, 3, 4) for c in ("I", "II")}
+    r = {x.claim: x for x in claims_table(runs, (), designs=("lqr",))}["C8"]
+    assert r.verdict["lqr"] == "not reproduced"
+    assert "the design stays bounded in S2/I" in r.reason["lqr"]
+    assert "no unconstrained variant" in r.reason["lqr"]
+    assert "E1" not in r.reason["lqr"] and "sigma" not in r.reason["lqr"]
+
+
 def test_departed_runs_are_explained_by_the_departure_only():
     """No value or reason of the table uses a number computed after a departure."""
     runs = _good_runs()

@@ -445,9 +445,11 @@ def _c7(r, g, spec, s1) -> None:
     r.reason[g] = "; ".join(reasons)
 
 
-def _c8(r, g, s1, s2, s3, s4) -> None:
+def _c8(r, g, s1, s2, s3, s4, plugin: bool = False) -> None:
     """C8: the unconstrained design of S2/S4 diverges *while* the constrained one of S1/S3
-    does not; the contrast is reproduced only where both halves hold."""
+    does not; the contrast is reproduced only where both halves hold. A plug-in design
+    (``plugin``) runs scenarios 2 and 4 itself (it has no unconstrained variant), and
+    erratum E1, about the paper's auxiliary systems, does not concern it."""
     pairs = [(2, 1, s2, s1), (4, 3, s4, s3)]
     if any(d[c] is None for _, _, a, b in pairs for d in (a, b) for c in CASES):
         r.missing(g, "runs missing")
@@ -472,6 +474,16 @@ def _c8(r, g, s1, s2, s3, s4) -> None:
     r.ours[g] = "; ".join(ours)
     r.verdict[g] = _verdict(per)
     reasons = []
+    if plugin:
+        if both:
+            reasons.append(f"the design departs in S1/S3 as well ({', '.join(both)})")
+        if neither:
+            reasons.append(
+                f"the design stays bounded in {', '.join(neither)} (a plug-in design runs "
+                "scenarios 2 and 4 itself: it has no unconstrained variant)"
+            )
+        r.reason[g] = "; ".join(reasons)
+        return
     if both:
         reasons.append(
             f"the constrained design departs as well ({', '.join(both)}), so the contrast "
@@ -640,7 +652,7 @@ def claims_table(
         _only_phi_saturates(by["C5"], s1, g)
         _c6(by["C6"], g, specs["C6"], s1, feas)
         _c7(by["C7"], g, specs["C7"], s1)
-        _c8(by["C8"], g, s1, s2, s3, s4)
+        _c8(by["C8"], g, s1, s2, s3, s4, plugin=constrained == unconstrained)
         _c9(by["C9"], g, specs["C9"], s3, constant_qbar_end_speed)
         _only_phi_saturates(by["C10"], s3, g)
         _c11(by["C11"], g, s1, s3)
