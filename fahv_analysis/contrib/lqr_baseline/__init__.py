@@ -7,7 +7,9 @@ Doman, AIAA GNC 2005, for the linearized Bolender-Doman model). Both inputs satu
 Table 3; back-calculation anti-windup on the integrators.
 
 Built only from the public interface: the blocks library (references, saturation,
-plant), :func:`fahv_analysis.trim.trim_points`, the model Jacobians and
+plant), a :class:`~fahv_analysis.system.block.BlockSpec` with numba kernels for its own
+controller block (:mod:`.blocks`: the generated compiled loop and the adaptive engine run
+the design), :func:`fahv_analysis.trim.trim_points`, the model Jacobians and
 :mod:`fahv_analysis.system.designs`. Registered as ``lqr-baseline`` in the entry-point
 group ``fahv_analysis.designs``; ``--gains FILE`` takes another weight file
 (``lqr-baseline.toml`` is the shipped one).
