@@ -38,13 +38,15 @@ import importlib.util
 import inspect
 import os
 import sys
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
+import control
 import numpy as np
 
-from fahv_analysis.system.block import AUTO, interconnect_states
+from fahv_analysis.system.block import AUTO, interconnect_states, spec_of
 from fahv_analysis.system.closed_loop import ClosedLoop
 from fahv_analysis.system.codegen import (
     AlgebraicLoopError,
@@ -362,6 +364,52 @@ def _restore_loop(
     )
 
 
+_GENERATED: OrderedDict = OrderedDict()
+_GENERATED_SIZE = 32
+
+
+def _generated_loop(
+    system: control.InterconnectedSystem, breaks: tuple[str, ...]
+) -> tuple[LoopLayout, str, ModuleType]:
+    """Layout, generated source and module of an interconnect's structure, remembered.
+
+    Every study rebuilds the closed loop at each operating point with other parameter
+    values but the same structure; laying it out and generating its source again took
+    about 4 ms per call (three quarters of it in :func:`loop_layout`), i.e. 0.6 of 2 s of
+    an 8 x 8 envelope. The key is the structure the layout reads: the blocks' declarations
+    (by identity; the cache holds them, so an identity cannot be reused while its entry
+    lives, and a hit is checked against them), the block names, the interconnect's signal
+    names, connection, input and output maps, and the loop breaks. Parameter values are
+    not part of the layout (they are packed per call).
+    """
+    subs = tuple(system.syslist)
+    specs = tuple(spec_of(sub) for sub in subs)
+    key = (
+        tuple(id(spec) for spec in specs),
+        tuple(str(sub.name) for sub in subs),
+        str(system.name),
+        tuple(system.input_labels),
+        tuple(system.output_labels),
+        system.nstates,
+        breaks,
+        *(
+            (m.shape, np.ascontiguousarray(m, dtype=float).tobytes())
+            for m in (system.connect_map, system.input_map, system.output_map)
+        ),
+    )
+    hit = _GENERATED.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], specs, strict=True)):
+        _GENERATED.move_to_end(key)
+        return hit[1], hit[2], hit[3]
+    layout = loop_layout(system, breaks)
+    source = generate_source(layout)
+    module = load_generated(source, "loop")
+    _GENERATED[key] = (specs, layout, source, module)
+    while len(_GENERATED) > _GENERATED_SIZE:
+        _GENERATED.popitem(last=False)
+    return layout, source, module
+
+
 def compile_closed_loop(
     cl: ClosedLoop, breaks: tuple[str, ...] = (), params: dict | None = None
 ) -> CompiledLoop:
@@ -381,9 +429,7 @@ def compile_closed_loop(
     -------
     CompiledLoop
     """
-    layout = loop_layout(cl.system, tuple(breaks))
-    source = generate_source(layout)
-    module = load_generated(source, "loop")
+    layout, source, module = _generated_loop(cl.system, tuple(breaks))
     values = dict(cl.system.params)
     if params:
         unknown = sorted(set(params) - set(values))

@@ -182,3 +182,21 @@ def test_generated_source_is_one_call_per_kernel(closed_loops):
     names = [layout.blocks[i].name for i in layout.order]
     assert names.index("sat_delta_e") > names.index("pitch_step") > names.index("filter_Q")
     assert "sigma" not in " ".join(s.name for s in layout.blocks)
+
+
+def test_layout_remembered_per_structure(loop, params, gains, nominal_trim):
+    """The same interconnect compiled again (as at every operating point of a study)
+    reuses its layout; a rebuilt loop (new block declarations) is laid out again but gets
+    the same generated module; other breaks or parameters never alias a remembered one."""
+    a, b = compile_closed_loop(loop), compile_closed_loop(loop)
+    assert a.layout is b.layout and a.module is b.module
+    again = build_closed_loop("constrained", params, gains, config=loop.config)
+    c = compile_closed_loop(again)
+    assert c.module is a.module
+    broken = compile_closed_loop(loop, breaks=("phi",))
+    assert broken.layout is not a.layout and broken.layout.breaks == ("phi",)
+    changed = compile_closed_loop(loop, params={"guidance.k_h": 0.7})
+    x, u = _state(loop, nominal_trim)
+    f_ref = loop.system.dynamics(0.0, x, u, params={"guidance.k_h": 0.7})
+    np.testing.assert_array_equal(changed.evaluate(x, u)[0], f_ref)
+    assert not np.array_equal(changed.p, b.p)
