@@ -36,7 +36,7 @@ def _history_maxima(run_dir: Path) -> dict:
     def col(name):
         if name in names:
             return sig[:, names.index(name)]
-        return x[:, states.index(name)]
+        return x[:, states.index(f"plant_{name}")]
 
     z_h = col("h") - col("h_d")
     out = {}
@@ -94,7 +94,8 @@ def main(argv: list[str]) -> int:
         doc["worst_case"] = r.get("worst_case")
     summ = json.loads((margins / "margins_summary.json").read_text())
     doc["margins"] = {
-        k: summ.get(k) for k in ("grid", "points", "trimmable", "status", "worst_case", "wall_time_s")
+        k: summ.get(k)
+        for k in ("grid", "points", "trimmable", "status", "worst_case", "wall_time_s")
     }
     lyap = json.loads((verify / "lyapunov_constrained-ff_nominal.json").read_text())
     doc["certificate_nominal"] = {

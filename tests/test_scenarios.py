@@ -283,6 +283,23 @@ def test_claims_table_verdicts_follow_the_metrics():
     assert all(r.verdict["g"] == "not evaluated" for r in missing)
 
 
+def test_governed_velocity_claim_is_judged_against_the_scenario_reference():
+    """A design with a reference governor (constrained-ff) tracks a governed V_d: C1/C2
+    read max |V - V_r| against the scenario's reference, never the small max |z_V|."""
+    runs = _good_runs()
+    lagging = _fake_metrics(zv=0.7)
+    lagging["max_abs_V_minus_V_r"] = 1237.2
+    runs[(1, "II", "constrained", "g")] = lagging
+    close = _fake_metrics(zv=0.5)
+    close["max_abs_V_minus_V_r"] = 8.0
+    runs[(1, "I", "constrained", "g")] = close
+    rows = {r.claim: r for r in claims_table(runs, ("g",))}
+    assert rows["C2"].verdict["g"] == "not reproduced"
+    assert rows["C2"].ours["g"].startswith("1.24e+03") and "against V_r" in rows["C2"].ours["g"]
+    assert "max |z_V| = 0.7 ft/s against the governed V_d" in rows["C2"].reason["g"]
+    assert rows["C1"].verdict["g"] == "reproduced"  # 8 < 11 ft/s against V_r
+
+
 def test_c8_needs_the_contrast():
     runs = _good_runs()
     for s in (1, 3):

@@ -307,6 +307,17 @@ def _s1_value_claim(
         r.ours[g] = _departed_ours(m, "max_abs_z_V", unit)
         r.verdict[g] = "not reproduced"
         parts = [f"case {case} {_departure_text(m)}"]
+    elif m.get("max_abs_V_minus_V_r") is not None:
+        # a reference governor: judged against the scenario's reference V_r, not against
+        # the governed V_d the controller tracks (that would hide the governor's lag)
+        v = m["max_abs_V_minus_V_r"]
+        r.ours[g] = f"{_fmt(v, unit)} against V_r"
+        ok = v < limit
+        r.verdict[g] = "reproduced" if ok else "not reproduced"
+        parts = [
+            f"case {case}: max |V - V_r| = {v:.4g} ft/s against the scenario's reference "
+            f"(max |z_V| = {m['max_abs_z_V']:.4g} ft/s against the governed V_d)"
+        ]
     else:
         v = m["max_abs_z_V"]
         r.ours[g] = _fmt(v, unit)
@@ -319,11 +330,11 @@ def _s1_value_claim(
             parts.append(text)
         if not _departed(m) and feas and feas.get("flyable") is not None:
             best = feas["max_velocity_error_ftps"]
+            run_v = v  # the run's error as judged above
             parts.append(
-                f"the run's {m['max_abs_z_V']:.4g} ft/s is {m['max_abs_z_V'] - best:.4g} ft/s "
-                "above the best controller's"
-                if m["max_abs_z_V"] >= best
-                else f"the run's {m['max_abs_z_V']:.4g} ft/s is below the first-order estimate "
+                f"the run's {run_v:.4g} ft/s is {run_v - best:.4g} ft/s above the best controller's"
+                if run_v >= best
+                else f"the run's {run_v:.4g} ft/s is below the first-order estimate "
                 f"of the best controller's {best:.4g} ft/s (a_max is evaluated along the "
                 "reference, not along the lagging trajectory)"
             )

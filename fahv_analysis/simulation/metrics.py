@@ -264,6 +264,10 @@ class ScenarioMetrics(Record):
     wall_time_s : float or None
         Wall time of the simulation [s] (set by
         :func:`~fahv_analysis.simulation.scenarios.run_scenario`).
+    max_abs_V_minus_V_r : float or None
+        Largest ``|V - V_r|`` [ft/s] against the scenario's speed reference V_r where a
+        reference governor stands between it and the controller's V_d (constrained-ff);
+        None without one (then V_d is the scenario's reference and this is max_abs_z_V).
     """
 
     status: str
@@ -290,6 +294,7 @@ class ScenarioMetrics(Record):
     V_gain_ftps: float = float("nan")
     h_gain_ft: float = float("nan")
     wall_time_s: float | None = None
+    max_abs_V_minus_V_r: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -635,4 +640,7 @@ def scenario_metrics(
         V_gain_ftps=float(res.plant("V")[-1] - v0),
         h_gain_ft=float(res.plant("h")[-1] - h0),
         wall_time_s=wall_time_s,
+        max_abs_V_minus_V_r=(
+            peak(res.plant("V") - res.signal("V_r")) if "V_r" in res.signal_names else None
+        ),
     )
