@@ -3,10 +3,11 @@
 Reads the outputs of the package's own commands (nothing is recomputed here except
 maxima over the stored time histories):
 
-- ``fahv simulate --all --no-extra --with-design constrained-ff --out SIM``: the survival
-  table per scenario x case (max|z_V| against the governed reference V_d and against the
-  scenario's reference V_r, max|z_h| overall / after 10 s / after 30 s, departure time)
-  and the claims-table column (``claims.json``);
+- ``fahv simulate --all --no-extra --with-design constrained-ff --out BATCH`` and
+  ``fahv simulate --scenario N --case C --design constrained-ff``: the survival table per
+  scenario x case (max|z_V| against the governed reference V_d and against the scenario's
+  reference V_r, max|z_h| overall / after 10 s / after 30 s, departure time) and the
+  claims-table column (rebuilt with :func:`rebuild_claims`);
 - ``fahv montecarlo --design constrained-ff --worst-case --out MC``: departure fraction,
   Wilson interval, worst cases;
 - ``fahv margins --design constrained-ff --out MARGINS``: envelope-minimum margins;
@@ -14,7 +15,10 @@ maxima over the stored time histories):
 
 Usage::
 
-    python benchmarks/collect_constrained_ff.py SIM MC MARGINS VERIFY OUT.json
+    python benchmarks/collect_constrained_ff.py BATCH FF_RUNS MC MARGINS VERIFY OUT.json
+
+(BATCH: the ``fahv simulate --all`` directory, for the paper's runs, the feasibility and
+the offsets; FF_RUNS: a directory with the constrained-ff runs of the current code.)
 """
 
 from __future__ import annotations
@@ -68,11 +72,45 @@ def survival(sim: Path) -> dict:
     return table
 
 
+def rebuild_claims(batch: Path, ff_runs: Path, out: Path) -> Path:
+    """The claims table (paper gains and the constrained-ff column) from the paper's runs
+    of ``batch`` (a ``fahv simulate --all`` directory, whose ``feasibility.json`` and
+    ``equilibrium_offsets.json`` are reused) and the constrained-ff runs found under
+    ``ff_runs`` (single ``fahv simulate --design constrained-ff`` runs of the current
+    code); written to ``out`` (claims.csv/json/md)."""
+    from fahv_analysis.paper.claims_files import write_claims
+    from fahv_analysis.params import default_parameters
+    from fahv_analysis.simulation.scenarios import load_scenarios
+    from fahv_analysis.system.blocks.references import constant_qbar_speed
+
+    docs = {}
+    for m in sorted(batch.glob("s*_case*_*/metrics.json")):
+        if "constrained-ff" not in m.parent.name:
+            docs[m.parent.name] = json.loads(m.read_text())
+    for m in sorted(ff_runs.glob("**/s*_case*_constrained-ff_paper/metrics.json")):
+        docs[m.parent.name] = json.loads(m.read_text())
+    feas = {
+        (int(k[1 : k.index("_")]), k.split("_case")[1]): v
+        for k, v in json.loads((batch / "feasibility.json").read_text()).items()
+    }
+    offsets = json.loads((batch / "equilibrium_offsets.json").read_text())
+    params, sc = default_parameters(), load_scenarios()[3]
+    atm = params.atmosphere
+    v_end = float(constant_qbar_speed(sc.h_cmd, 0.0, sc.qbar_c, atm.rho0, atm.h0, atm.hs)[0])
+    out.mkdir(parents=True, exist_ok=True)
+    write_claims(docs, out, ("paper",), offsets, feas, v_end, designs=("constrained-ff",))
+    return out / "claims.json"
+
+
 def main(argv: list[str]) -> int:
-    sim, mc, margins, verify, out = (Path(a) for a in argv[1:6])
+    batch, ff_runs, mc, margins, verify, out = (Path(a) for a in argv[1:7])
     doc: dict = {"design": "constrained-ff", "gains": "paper"}
-    doc["survival"] = survival(sim)
-    claims = json.loads((sim / "claims.json").read_text())
+    doc["survival"] = {}
+    for d in sorted(p for p in ff_runs.glob("**/") if list(p.glob("s*_case*_constrained-ff_*"))):
+        doc["survival"].update(survival(d))
+    claims = json.loads(
+        rebuild_claims(batch, ff_runs, out.parent / "constrained_ff_claims").read_text()
+    )
     doc["claims_column"] = {
         r["claim"]: {
             "ours": r["ours"].get("constrained-ff"),
