@@ -127,14 +127,53 @@ def main(argv: list[str]) -> int:
     }  # fmt: skip
     res = mc / "result.json"
     if res.is_file():
-        r = json.loads(res.read_text())
-        doc["montecarlo"]["wall_time_s"] = r.get("wall_time_s")
-        doc["worst_case"] = r.get("worst_case")
+        doc["montecarlo"]["wall_time_s"] = json.loads(res.read_text()).get("wall_time_s")
+    doc["worst_case"] = {}
+    for kind in ("tracking", "margin"):
+        f = mc / f"worst_case_{kind}.json"
+        if f.is_file():
+            w = json.loads(f.read_text())
+            doc["worst_case"][kind] = {
+                "objective": w["objective"],
+                "p": w["p"],
+                "worst_value": w["worst"]["objective"],
+                "worst_details": w["worst"]["details"],
+                "worst_s": w["worst"]["s"],
+                "cases": w["cases"],
+                "evaluations": w["evaluations"],
+                "wall_time_s": w["wall_time_s"],
+            }
     summ = json.loads((margins / "margins_summary.json").read_text())
     doc["margins"] = {
         k: summ.get(k)
         for k in ("grid", "points", "trimmable", "status", "worst_case", "wall_time_s")
     }
+    import csv
+
+    unstable = [
+        {k: float(r[k]) for k in ("V_ftps", "h_ft", "qbar_psf", "slowest_pole_real",
+                                  "slowest_pole_imag")}
+        for r in csv.DictReader((margins / "margins.csv").open())
+        if r["loop"] == "phi" and r["status"] == "unstable"
+    ]  # fmt: skip
+    doc["margins"]["unstable_points"] = unstable
+    # the velocity lag against the best controller that tracks h_d (feasibility, SPEC 7.7)
+    feas = json.loads((batch / "feasibility.json").read_text())
+    doc["velocity_lag_vs_best_controller"] = {}
+    for run, row in doc["survival"].items():
+        f = feas.get(run, {})
+        best = (f.get("best_controller_tracking_h") or {}).get("max_lag_ftps")
+        lag = row.get("max_abs_V_minus_V_r")
+        doc["velocity_lag_vs_best_controller"][run] = {
+            "flyable_verdict": f.get("verdict"),
+            "best_controller_ok": (f.get("best_controller_tracking_h") or {}).get("ok"),
+            "best_controller_max_lag_ftps": best,
+            "first_order_max_velocity_error_ftps": f.get("max_velocity_error_ftps"),
+            "run_max_abs_V_minus_V_r_ftps": lag,
+            "run_minus_best_ftps": None
+            if best is None or lag is None or row["status"] != "ok"
+            else lag - best,
+        }
     lyap = json.loads((verify / "lyapunov_constrained-ff_nominal.json").read_text())
     doc["certificate_nominal"] = {
         "eps_per_s": lyap["claims"]["eps"],
