@@ -15,7 +15,8 @@ maxima over the stored time histories):
 
 Usage::
 
-    python benchmarks/collect_constrained_ff.py BATCH FF_RUNS MC MARGINS VERIFY OUT.json
+    python benchmarks/collect_constrained_ff.py BATCH FF_RUNS MC MARGINS VERIFY OUT.json \
+        [PAPER_MARGINS PAPER_VERIFY]
 
 (BATCH: the ``fahv simulate --all`` directory, for the paper's runs, the feasibility and
 the offsets; FF_RUNS: a directory with the constrained-ff runs of the current code.)
@@ -181,6 +182,15 @@ def main(argv: list[str]) -> int:
         "spectral_decay_rate_per_s": lyap["metadata"]["spectral_decay_rates"],
         "states": lyap["metadata"]["state_names"],
     }
+    if len(argv) > 8:  # the paper's design through the same commands, side by side
+        pm, pv = Path(argv[7]), Path(argv[8])
+        ps = json.loads((pm / "margins_summary.json").read_text())
+        lp = json.loads((pv / "lyapunov_constrained_nominal.json").read_text())
+        doc["paper_design_same_session"] = {
+            "margins_status": ps.get("status"),
+            "margins_worst_case": ps.get("worst_case"),
+            "certified_eps_nominal_per_s": lp["claims"]["eps"],
+        }
     Path(out).write_text(json.dumps(doc, indent=2, default=str) + "\n")
     print(f"wrote {out}")
     return 0
