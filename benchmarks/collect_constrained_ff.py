@@ -16,7 +16,7 @@ maxima over the stored time histories):
 Usage::
 
     python benchmarks/collect_constrained_ff.py BATCH FF_RUNS MC MARGINS VERIFY OUT.json \
-        [PAPER_MARGINS PAPER_VERIFY]
+        [PAPER_MARGINS PAPER_VERIFY [VERIFY_GRID]]
 
 (BATCH: the ``fahv simulate --all`` directory, for the paper's runs, the feasibility and
 the offsets; FF_RUNS: a directory with the constrained-ff runs of the current code.)
@@ -191,6 +191,18 @@ def main(argv: list[str]) -> int:
             "margins_worst_case": ps.get("worst_case"),
             "certified_eps_nominal_per_s": lp["claims"]["eps"],
         }
+    if len(argv) > 9:  # fahv verify --design constrained-ff --grid: per-point certificates
+        vg = Path(argv[9])
+        grid = json.loads((vg / "verify_summary.json").read_text())["designs"]["constrained-ff"]
+        eps = sorted(
+            (json.loads(f.read_text())["claims"]["eps"], f.stem.removeprefix("lyapunov_"))
+            for f in (vg / "grid_constrained-ff").glob("lyapunov_*.json")
+        )
+        doc["certificates_grid"] = {
+            k: v for k, v in grid["grid"].items() if k != "not_trimmed_or_no_model"
+        }
+        doc["certificates_grid"]["eps_min"] = eps[0] if eps else None
+        doc["certificates_grid"]["eps_max"] = eps[-1] if eps else None
     Path(out).write_text(json.dumps(doc, indent=2, default=str) + "\n")
     print(f"wrote {out}")
     return 0
