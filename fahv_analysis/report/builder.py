@@ -337,7 +337,12 @@ def build_report(
             s_scen = done(
                 _run(
                     "scenarios",
-                    {"params": p_hash, "gains": g_hash, "horizon": settings["horizon"]},
+                    {
+                        "params": p_hash,
+                        "gains": g_hash,
+                        "horizon": settings["horizon"],
+                        "designs": _design_records(columns_only=True),
+                    },
                     cache_root,
                     stage_scenarios(
                         params_file,
@@ -346,6 +351,7 @@ def build_report(
                         workers,
                         lambda label, doc: run_bar.update(1),
                         dask,
+                        designs=_claims_designs(),
                     ),
                 )
             )
@@ -532,12 +538,26 @@ def _side_stage(
         return run_stage(name, inputs, cache_root, SIDE_STAGES[name](*args))
 
 
-def _design_records() -> list[dict[str, Any]]:
-    """The compared designs' identities (their files' digests enter the stage hash)."""
+def _claims_designs() -> list[str]:
+    """The compared designs beyond the paper's (their claims-table columns)."""
+    from fahv_analysis.studies.design_comparison import default_designs
+    from fahv_analysis.system.closed_loop import DESIGNS
+
+    return [d.design for d in default_designs() if d.design not in DESIGNS]
+
+
+def _design_records(columns_only: bool = False) -> list[dict[str, Any]]:
+    """The compared designs' identities (their files' digests enter the stage hash);
+    ``columns_only``: those of :func:`_claims_designs`."""
     from fahv_analysis.studies.design_comparison import default_designs
     from fahv_analysis.system.designs import design_record
 
-    return [design_record(d.design, None) | {"label": d.label} for d in default_designs()]
+    keep = set(_claims_designs()) if columns_only else None
+    return [
+        design_record(d.design, None) | {"label": d.label}
+        for d in default_designs()
+        if keep is None or d.design in keep
+    ]
 
 
 # ---------------------------------------------------------------------------------------

@@ -118,13 +118,23 @@ def test_quick_report_structure(quick_report):
         assert not re.search(r"(^|,)(nan|None)(,|$)", text, re.M), table.name
 
 
+def csv_rows(path):
+    import csv
+
+    with open(path, newline="") as fh:
+        return [[r["claim"], r["statement"], r["paper"], r["gains"]] for r in csv.DictReader(fh)]
+
+
 def test_claims_table_has_one_row_per_claim(quick_report):
     run = quick_report.run
     rows = (run / "tables" / "claims.csv").read_text().splitlines()[1:]
     claims = sorted({r.split(",")[0] for r in rows})
     assert claims == sorted(c for c, _, _ in CLAIMS)
-    # one row per claim and gain set
-    assert len(rows) == 2 * len(CLAIMS)
+    # one row per claim and column: the two gain sets, then every compared design beyond
+    # the paper's (the LQR baseline, constrained-ff), run through the same scenarios
+    columns = [r.split(",")[3] for r in csv_rows(run / "tables" / "claims.csv")]
+    assert {"lqr-baseline", "constrained-ff"} <= set(columns)
+    assert len(rows) == (2 + len(set(columns) - {"paper", "retuned"})) * len(CLAIMS)
 
 
 def test_montecarlo_section_matches_its_runs(quick_report):

@@ -4,6 +4,7 @@ runs and figures) and the claims table of SPEC 6."""
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ def stage_scenarios(
     workers: int,
     progress,
     dask: str | None = None,
+    designs: Sequence[str] = (),
 ):
     """The stage function (``fn(directory) -> summary``) of this section.
 
@@ -43,6 +45,9 @@ def stage_scenarios(
         ``progress(label, document)`` after every scenario run.
     dask : str, optional
         ``local`` or ``tcp://HOST:PORT``: run the study on ``dask.distributed``.
+    designs : sequence of str
+        Designs beyond the paper's (plug-ins, ``constrained-ff``) run through every
+        scenario and case with their own gains: a claims-table column each.
     """
 
     def fn(d: Path) -> dict[str, Any]:
@@ -52,7 +57,7 @@ def stage_scenarios(
 
         params = load_parameters(params_file)
         study = run_scenarios(
-            default_specs(gain_sets, extra=True, horizon=horizon),
+            default_specs(gain_sets, extra=True, horizon=horizon, designs=list(designs)),
             d,
             params=params,
             params_file=params_file,
@@ -70,7 +75,7 @@ def stage_scenarios(
         figs = write_scenario_figures(
             main, study.runs_dir, params, figure_root=d, formats=FIGURE_FORMATS
         )
-        write_claims(main, d, gain_sets, **study.claims_inputs)
+        write_claims(main, d, gain_sets, designs=list(designs), **study.claims_inputs)
         rows = []
         for label, doc in sorted(main.items()):
             m = doc["metrics"]
