@@ -203,6 +203,18 @@ def scenarios_record(path: str | Path | None = None) -> dict[str, Any]:
     return {"source": source, "path": str(p.resolve()), "sha256": file_sha256(p)}
 
 
+def design_files_record() -> dict[str, Any]:
+    """Provenance of the shipped design-parameter files (``params/designs/*.toml``: the
+    additions of the designs beyond the paper, e.g. ``constrained-ff``), by design name."""
+    from importlib import resources
+
+    root = Path(str(resources.files("fahv_analysis.params").joinpath("designs")))
+    return {
+        p.stem: {"source": "shipped design", "path": str(p.resolve()), "sha256": file_sha256(p)}
+        for p in sorted(root.glob("*.toml"))
+    }
+
+
 def provenance(
     *,
     params: Any = None,
@@ -217,7 +229,8 @@ def provenance(
         The vehicle parameters the result was computed with (``None``: the shipped
         default set).
     gains : GainSet, str, Path, a sequence of these, or None
-        The gain set(s); ``None`` when the result does not depend on gains.
+        The gain set(s); ``None`` when the result does not depend on gains. With gains
+        the block also records the shipped design files (:func:`design_files_record`).
     scenarios : bool, str or Path
         ``True`` for the shipped scenario definitions, a path for another file, ``False``
         when the result does not depend on them.
@@ -243,6 +256,8 @@ def provenance(
             if key in block["gains"]:  # two sets of the same name: tell them apart by file
                 key = f"{key} ({record['path'] or 'in memory'})"
             block["gains"][key] = record
+        # the designs beyond the paper read their additions' parameters from these files
+        block["design_files"] = design_files_record()
     if scenarios is not False:
         block["scenarios"] = scenarios_record(None if scenarios is True else scenarios)
     return block
@@ -251,6 +266,7 @@ def provenance(
 __all__ = [
     "CODE_PACKAGES",
     "code_fingerprint",
+    "design_files_record",
     "file_sha256",
     "gains_record",
     "package_directory",

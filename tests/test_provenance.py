@@ -49,6 +49,12 @@ def test_block_for_the_shipped_sets():
         "path": str(scenario_file().resolve()),
         "sha256": _sha(scenario_file()),
     }
+    # the designs beyond the paper read their additions from the shipped design files
+    from fahv_analysis.params.design_ff import shipped_design_file
+
+    ff = b["design_files"]["constrained-ff"]
+    assert ff["sha256"] == _sha(shipped_design_file("constrained-ff"))
+    assert ff["path"] == str(shipped_design_file("constrained-ff").resolve())
     # what a result does not depend on is left out
     assert set(provenance(params=None)) == {
         "package",
