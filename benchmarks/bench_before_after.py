@@ -11,7 +11,11 @@ compilation and caches are not timed) and then times:
 
 - ``margins``: :func:`envelope_margins` of the constrained design with the paper gains on
   the grid (default 20 x 20 over Table 1), serial, in memory (no store, no maps);
-- ``scenario``: one 300-s run of scenario 1, case II, retuned gains, fast engine.
+- ``scenario``: one 300-s run of scenario 1, case II, retuned gains, on the fixed-step
+  engine (2-ms SDIRK3; named ``fast`` before the rename) in both checkouts: the same
+  integrator, so the ratio measures the loop (hand-wired before, generated after);
+- ``scenario_default``: the same run on each checkout's default engine (fixed-step before,
+  the error-controlled adaptive engine after).
 
 The two checkouts alternate (before, after, then after, before, ...) for ``--rounds``
 rounds; the best time of each is kept and the ratio is after / before (< 1: faster).
@@ -58,10 +62,17 @@ if kind == "margins":
     out["sum_pm_deg"] = sum(v for v in pm if isinstance(v, float) and math.isfinite(v))
 else:
     try:
-        from fahv_analysis.simulation.scenarios import RunSpec, run_scenario
+        from fahv_analysis.simulation.scenarios import ENGINES, RunSpec, run_scenario
     except ImportError:
-        from fahv_analysis.scenarios import RunSpec, run_scenario
-    spec = RunSpec(1, "II", gains="retuned", horizon=300.0)
+        from fahv_analysis.scenarios import ENGINES, RunSpec, run_scenario
+    # the fixed-step engine (2-ms SDIRK3) in both checkouts ("fast" before the rename),
+    # or with kind "scenario_default" each checkout's default engine
+    if kind == "scenario_default":
+        spec = RunSpec(1, "II", gains="retuned", horizon=300.0)
+    else:
+        fixed = "fixed-step" if "fixed-step" in ENGINES else "fast"
+        spec = RunSpec(1, "II", gains="retuned", horizon=300.0, engine=fixed)
+    out["engine"] = spec.engine
     run_scenario(spec)  # warm-up (compiles or loads the numba caches)
     t = time.perf_counter()
     run = run_scenario(spec)
@@ -106,7 +117,7 @@ def main() -> None:
     ).stdout.strip()
     results: dict = {"before_commit": rev, "grid": list(grid), "rounds": args.rounds}
     with tempfile.TemporaryDirectory() as cwd:
-        for kind in ("margins", "scenario"):
+        for kind in ("margins", "scenario", "scenario_default"):
             times: dict[str, list[float]] = {"before": [], "after": []}
             last: dict[str, dict] = {}
             for r in range(args.rounds):
@@ -135,6 +146,7 @@ def main() -> None:
             else:
                 xb, xa = last["before"]["final_state"], last["after"]["final_state"]
                 entry["status"] = {k: v["status"] for k, v in last.items()}
+                entry["engine"] = {k: v["engine"] for k, v in last.items()}
                 entry["engine_s"] = {k: v["engine_s"] for k, v in last.items()}
                 entry["max_abs_final_state_difference"] = max(
                     abs(a - b) for a, b in zip(xa, xb, strict=False)
