@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 #: Formats of the report style (PNG; ``--formats`` adds vector ones).
 DEFAULT_FORMATS = ("png",)
@@ -60,7 +61,10 @@ def save_figure(
         formats = PAPER_FORMATS if style == "paper" else DEFAULT_FORMATS
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
-    extra: dict = {"bbox_inches": "tight"}
+    # a constrained layout already fits the figure to its contents: no second drawing
+    # for a tight bounding box
+    constrained = isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
+    extra: dict = {} if constrained else {"bbox_inches": "tight"}
     if style == "paper":
         fig.set_size_inches(*paper_size(tuple(fig.get_size_inches()), columns))
         title = getattr(fig, "_suptitle", None)  # a paper's caption says what it is
@@ -68,14 +72,20 @@ def save_figure(
             title.set_visible(False)
         extra = {}
     paths = []
-    for fmt in formats:
-        path = stem.with_suffix("." + fmt)
-        meta = _metadata(fmt)
-        fig.savefig(path, dpi=dpi, **({"metadata": meta} if meta else {}), **extra)
-        if fmt == "pgf":  # matplotlib's PGF writes \mathdefault{..}, which papers lack
-            text = path.read_text()
-            path.write_text("\\providecommand{\\mathdefault}[1]{#1}%\n" + text)
-        paths.append(path)
+    engine = fig.get_layout_engine()
+    try:
+        for fmt in formats:
+            path = stem.with_suffix("." + fmt)
+            meta = _metadata(fmt)
+            fig.savefig(path, dpi=dpi, **({"metadata": meta} if meta else {}), **extra)
+            if fmt == "pgf":  # matplotlib's PGF writes \mathdefault{..}, which papers lack
+                text = path.read_text()
+                path.write_text("\\providecommand{\\mathdefault}[1]{#1}%\n" + text)
+            paths.append(path)
+            if constrained:  # laid out once: the other formats reuse the positions
+                fig.set_layout_engine("none")
+    finally:
+        fig.set_layout_engine(engine)
     return paths
 
 
