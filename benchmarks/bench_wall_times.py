@@ -12,12 +12,14 @@ shared machine falls on all of them alike; the median and the minimum wall time 
 recorded, and the median CPU time of the process tree (user + system, less sensitive to
 the load of a shared machine, blind to parallelism). Run
 every command once beforehand (``--warmup``, default 1) so that numba's on-disk cache
-is warm. Results: ``benchmarks/results/wall_times.json`` (``--record NAME``).
+is warm. Results are merged into ``benchmarks/results/wall_times.json`` (``--record
+NAME``): a run with ``--only`` updates those commands.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import shutil
 import statistics
@@ -28,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import record  # noqa: E402
+from _timing import RESULTS, machine  # noqa: E402
 
 #: name -> arguments after ``fahv`` (small sizes: the wall time of a whole command)
 COMMANDS: dict[str, list[str]] = {
@@ -109,8 +111,13 @@ def main() -> None:
             print(f"{name:14s} {line}", flush=True)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    if args.record:
-        path = record(args.record, {"installs": installs, "commands": results})
+    if args.record:  # merged: other keys and other commands' results are kept
+        path = RESULTS / f"{args.record}.json"
+        doc = json.loads(path.read_text()) if path.is_file() else {}
+        doc.update(machine=machine(), installs=installs, repeat=args.repeat)
+        doc["commands"] = {**doc.get("commands", {}), **results}
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(doc, indent=2) + "\n")
         print(f"written {path}")
 
 
