@@ -1,8 +1,11 @@
 """Operating points and linearization of a plug-in design, from its interconnect alone.
 
-The paper's designs are linearized through the compiled loop (complex-step, exact). A
-plug-in design (:mod:`fahv_analysis.system.designs`) declares what the analyses need in
-its :class:`~fahv_analysis.system.interface.DesignInterface`; this module works on the
+The paper's designs, and the plug-in designs whose blocks all have kernels, are
+linearized through the compiled loop (complex-step, exact;
+:func:`fahv_analysis.linear.linearize.plugin_compiled_loop`). This module is the fallback
+for a plug-in design (:mod:`fahv_analysis.system.designs`) with a block without kernels
+(a plain ``control.nlsys``): it declares what the analyses need in its
+:class:`~fahv_analysis.system.interface.DesignInterface`, and this module works on the
 python-control interconnect itself:
 
 - the closed-loop equilibrium at a trim (SPEC 7.2): the plant held at the trim, the
@@ -13,6 +16,8 @@ python-control interconnect itself:
   (error O(h^4), steps ``h_j = 1e-5`` times the state's typical magnitude): accurate to
   about 1e-10 relative where the loop is smooth (the saturations in their linear range
   at an equilibrium, which :func:`generic_operating_point` checks);
+- the equilibrium's equations are evaluated through the compiled loop when there is one
+  (bit-identical to the interconnect's, without python-control's overhead per call);
 - loop breaks at the plant inputs: the interconnect rebuilt from the same blocks with the
   plant's inputs renamed ``<input>_in`` (external), while the signals the controller
   applies stay outputs (the loop convention of :mod:`fahv_analysis.linear.loops`).
@@ -118,6 +123,27 @@ def _input_scales(labels) -> np.ndarray:
     return np.array([typical.get(s, 1.0) for s in labels])
 
 
+def _evaluators(cl: ClosedLoop):
+    """``(rhs, out)``: the interconnect's ``dynamics`` and ``output`` at ``(x, u)``, through
+    the compiled loop when the design's blocks all have kernels (the same numbers, bit for
+    bit, without python-control's per-call overhead), else python-control's."""
+    from fahv_analysis.linear.linearize import plugin_compiled_loop
+
+    cc = plugin_compiled_loop(cl)
+    if cc is None:
+        return (lambda x, u: cl.system.dynamics(0.0, x, u)), (
+            lambda x, u: cl.system.output(0.0, x, u)
+        )
+
+    def rhs(x, u):
+        return cc.evaluate(x, u)[0]
+
+    def out(x, u):
+        return cc.outputs(cc.evaluate(x, u)[1])
+
+    return rhs, out
+
+
 def generic_operating_point(cl: ClosedLoop, trim: TrimResult, *, tol: float = 1e-7):
     """Closed-loop equilibrium of a plug-in design at a trim (module docstring).
 
@@ -158,6 +184,8 @@ def generic_operating_point(cl: ClosedLoop, trim: TrimResult, *, tol: float = 1e
     i_phi, i_de = labels.index("phi"), labels.index("delta_e")
     lim = cl.plant_params.input_limits
 
+    rhs, out = _evaluators(cl)
+
     def assemble(z):
         xx = x0.copy()
         xx[unknown] = z[2:] * scales[unknown]
@@ -166,18 +194,18 @@ def generic_operating_point(cl: ClosedLoop, trim: TrimResult, *, tol: float = 1e
 
     def residual(z):
         xx, uu = assemble(z)
-        y = cl.system.output(0.0, xx, uu)
+        y = out(xx, uu)
         r = np.empty(2 + len(unknown))
         r[0] = (y[i_phi] - trim.phi) / lim.phi.width
         r[1] = (y[i_de] - trim.delta_e) / lim.delta_e.width
-        r[2:] = cl.system.dynamics(0.0, xx, uu)[unknown] / scales[unknown]
+        r[2:] = rhs(xx, uu)[unknown] / scales[unknown]
         return r
 
     z0 = np.concatenate([[trim.V / 1e4, trim.h / 1e5], x0[unknown] / scales[unknown]])
     sol = root(residual, z0, method="hybr", options={"xtol": 1e-14})
     xs, us = assemble(sol.x)
-    xdot = cl.system.dynamics(0.0, xs, us)
-    y = cl.system.output(0.0, xs, us)
+    xdot = rhs(xs, us)
+    y = out(xs, us)
     scaled = np.concatenate([residual(sol.x), xdot[live] / scales[live]])
     res = float(np.max(np.abs(scaled)))
     sig = dict(zip(labels, y, strict=True))
@@ -216,50 +244,17 @@ def generic_linearization(
     freeze_adaptation : bool
         Remove the design's frozen states.
     """
+    from fahv_analysis.linear.linearize import reduced_model
+
     iface = _iface(cl)
-    order = [b for b in iface.loop_inputs if b in breaks]
-    sys = broken_system(cl, tuple(order))
+    order = tuple(b for b in iface.loop_inputs if b in breaks)
+    sys = broken_system(cl, order)
     u_full = np.concatenate([op.u, [op.trim.phi if b == "phi" else op.trim.delta_e for b in order]])
-    A, B, C, D = interconnect_jacobians(
+    jac = interconnect_jacobians(
         sys, op.x, u_full, state_scales(cl), _input_scales(sys.input_labels)
     )
-    names = cl.state_names
-    ref_states = {
-        f"{b.name}_{s}" for b in cl.blocks if b.group == "references" for s in b.system.state_labels
-    }
-    removed: dict[str, str] = {}
-    keep = []
-    for i, name in enumerate(names):
-        if freeze_adaptation and matches(name, iface.frozen_states):
-            removed[name] = "adaptation frozen"
-        elif name in ref_states:
-            removed[name] = "reference"
-        elif matches(name, iface.vanishing_states):
-            removed[name] = "vanishing dynamics (declared by the design)"
-        elif not np.any(A[i] != 0.0) and not np.any(B[i] != 0.0):
-            removed[name] = "vanishing dynamics"
-        else:
-            keep.append(i)
-    labels = list(sys.output_labels)
-    if order:
-        in_cols = list(range(len(op.u), len(op.u) + len(order)))
-        in_names = tuple(f"{b}_in" for b in order)
-        outputs = tuple(order) if outputs is None else outputs
-    else:
-        in_cols = list(range(len(op.u)))
-        in_names = tuple(cl.system.input_labels)
-        outputs = ("z_V", "S_gamma") if outputs is None else outputs
-    rows = [labels.index(o) for o in outputs]
-    k = np.array(keep)
-    return LinearModel(
-        A[np.ix_(k, k)],
-        B[np.ix_(k, in_cols)],
-        C[np.ix_(rows, k)],
-        D[np.ix_(rows, in_cols)],
-        tuple(names[i] for i in keep),
-        in_names,
-        tuple(outputs),
-        removed,
+    return reduced_model(
+        cl, jac, tuple(sys.output_labels), order, outputs, freeze_adaptation, "vanishing dynamics"
     )
 
 

@@ -16,6 +16,13 @@ For margins and certificates the model is reduced as SPEC 7.2 prescribes:
 - states whose linearized dynamics vanish identically (zero row in ``A`` and ``B``: the
   printed sigma frozen in its band) are removed.
 
+A plug-in design (``cl.interface`` given) is linearized the same way when every block of
+its loop has kernels (:func:`plugin_compiled_loop`); it declares its frozen and vanishing
+states and its plant block (where the loops break) in its
+:class:`~fahv_analysis.system.interface.DesignInterface` instead of state roles
+(:func:`declared_removals`). A plug-in design with a block without kernels falls back to
+the finite-difference linearization of its interconnect (:mod:`fahv_analysis.linear.generic`).
+
 What was removed, and why, is recorded in :attr:`LinearModel.removed`. The poles of the
 full-state linearization (adaptation included) are available from :func:`full_linearization`.
 """
@@ -31,9 +38,11 @@ from fahv_analysis.system.block import (
     ROLE_REFERENCE,
     ROLE_ROBUST,
     interconnect_states,
+    spec_of,
 )
 from fahv_analysis.system.closed_loop import ClosedLoop
-from fahv_analysis.system.compiled import CompiledLoop, compile_closed_loop
+from fahv_analysis.system.compiled import CompiledLoop, FastPathUnavailable, compile_closed_loop
+from fahv_analysis.system.interface import matches
 
 COMPLEX_STEP = 1e-30
 #: roles of the states held constant when the adaptation is frozen
@@ -91,6 +100,162 @@ def _operating_modes(cc: CompiledLoop, x: np.ndarray, u: np.ndarray) -> np.ndarr
     return cc.modes_at(x, u)
 
 
+def plugin_compiled_loop(cl: ClosedLoop, breaks: tuple[str, ...] = ()) -> CompiledLoop | None:
+    """The compiled loop of a plug-in design, or None when it cannot be compiled.
+
+    A plug-in design (``cl.interface`` given) is linearized through its compiled loop
+    (complex step, exact) when every block is declared by a
+    :class:`~fahv_analysis.system.block.BlockSpec` with kernels and the plant block the
+    interface names is the loop's block of kind ``"plant"`` (where the compiled loop breaks);
+    otherwise (:class:`~fahv_analysis.system.compiled.FastPathUnavailable`) the interconnect
+    linearization of :mod:`fahv_analysis.linear.generic` is the fallback.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        A plug-in design's closed loop.
+    breaks : tuple of str
+        Plant inputs at which the loop is opened.
+
+    Returns
+    -------
+    CompiledLoop or None
+    """
+    iface = cl.interface
+    for b in breaks:
+        if b not in iface.loop_inputs:
+            raise ValueError(f"unknown loop break {b!r}; the design breaks {iface.loop_inputs}")
+    plants = [s.name for s in cl.system.syslist if getattr(spec_of(s), "kind", None) == "plant"]
+    if plants != [iface.plant_block]:
+        return None
+    try:
+        return compile_closed_loop(cl, breaks)
+    except FastPathUnavailable:
+        return None
+
+
+def declared_removals(cl: ClosedLoop, freeze_adaptation: bool = True) -> list[str | None]:
+    """Per state of the closed loop, why the reduced model removes it by declaration
+    (None: kept unless its linearized dynamics vanish identically).
+
+    The paper's designs declare roles on their states (:data:`FROZEN_ROLES`, ``reference``);
+    a plug-in design declares prefixes in its
+    :class:`~fahv_analysis.system.interface.DesignInterface` (``frozen_states``,
+    ``vanishing_states``; the states of its ``references`` blocks are references).
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        The closed loop.
+    freeze_adaptation : bool
+        Remove the frozen (adaptive, robust) states.
+
+    Returns
+    -------
+    list of str or None
+        One entry per state, in interconnect order.
+    """
+    iface = cl.interface
+    out: list[str | None] = []
+    if iface is None:
+        for e in interconnect_states(cl.system):
+            roles = e.spec.roles
+            if freeze_adaptation and roles & FROZEN_ROLES:
+                out.append("adaptation frozen")
+            elif ROLE_REFERENCE in roles:
+                out.append("reference")
+            else:
+                out.append(None)
+        return out
+    ref_states = {
+        f"{b.name}_{s}" for b in cl.blocks if b.group == "references" for s in b.system.state_labels
+    }
+    for name in cl.state_names:
+        if freeze_adaptation and matches(name, iface.frozen_states):
+            out.append("adaptation frozen")
+        elif name in ref_states:
+            out.append("reference")
+        elif matches(name, iface.vanishing_states):
+            out.append("vanishing dynamics (declared by the design)")
+        else:
+            out.append(None)
+    return out
+
+
+def reduced_model(
+    cl: ClosedLoop,
+    jacobians: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    signal_names: tuple[str, ...],
+    breaks: tuple[str, ...],
+    outputs: tuple[str, ...] | None,
+    freeze_adaptation: bool,
+    vanishing: str = "vanishing dynamics (frozen in its band)",
+) -> LinearModel:
+    """The reduced model (module docstring) from the Jacobians of the (broken) loop.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        The closed loop (``reference="external"``).
+    jacobians : tuple of ndarray
+        ``A, B, C, D``: the inputs are the interconnect's, then one per break; the rows
+        of ``C, D`` are named by ``signal_names``.
+    signal_names : tuple of str
+        Names of the rows of ``C, D``.
+    breaks : tuple of str
+        The broken plant inputs, in the order of the break inputs.
+    outputs : tuple of str, optional
+        Signals to output (default: the broken signals, or ``z_V, S_gamma``).
+    freeze_adaptation : bool
+        Remove the frozen states.
+    vanishing : str
+        Reason recorded for a state whose rows of ``A`` and ``B`` are identically zero.
+    """
+    A, B, C, D = jacobians
+    names = list(cl.state_names)
+    removed: dict[str, str] = {}
+    keep = []
+    for i, (name, why) in enumerate(zip(names, declared_removals(cl, freeze_adaptation),
+                                        strict=True)):  # fmt: skip
+        if why is None and not np.any(A[i] != 0.0) and not np.any(B[i] != 0.0):
+            why = vanishing
+        if why is None:
+            keep.append(i)
+        else:
+            removed[name] = why
+    n_ext = len(cl.system.input_labels)
+    if breaks:
+        in_cols = list(range(n_ext, n_ext + len(breaks)))
+        in_names = tuple(f"{b}_in" for b in breaks)
+        outputs = tuple(breaks) if outputs is None else outputs
+    else:
+        in_cols = list(range(n_ext))
+        in_names = tuple(cl.system.input_labels)
+        outputs = ("z_V", "S_gamma") if outputs is None else outputs
+    labels = list(signal_names)
+    try:
+        rows = [labels.index(o) for o in outputs]
+    except ValueError:
+        missing = [o for o in outputs if o not in labels]
+        raise KeyError(f"no signal {missing[0]!r} in the closed loop") from None
+    k = np.array(keep, dtype=np.int64)
+    return LinearModel(
+        A[np.ix_(k, k)],
+        B[np.ix_(k, in_cols)],
+        C[np.ix_(rows, k)],
+        D[np.ix_(rows, in_cols)],
+        tuple(names[i] for i in keep),
+        in_names,
+        tuple(outputs),
+        removed,
+    )
+
+
+def _break_values(op: OperatingPoint, breaks: tuple[str, ...]) -> list[float]:
+    """The trim values of the broken plant inputs (the break inputs at the point)."""
+    return [op.trim.phi if b == "phi" else op.trim.delta_e for b in breaks]
+
+
 def full_linearization(
     cl: ClosedLoop,
     op: OperatingPoint,
@@ -107,11 +272,14 @@ def full_linearization(
     outputs : tuple of str
         Signal names to output.
     """
-    if cl.interface is not None:
-        from fahv_analysis.linear.generic import generic_full_linearization
+    if cl.interface is not None:  # a plug-in design: compiled if it can be
+        cc = plugin_compiled_loop(cl)
+        if cc is None:
+            from fahv_analysis.linear.generic import generic_full_linearization
 
-        return generic_full_linearization(cl, op, outputs)
-    cc = compile_closed_loop(cl)
+            return generic_full_linearization(cl, op, outputs)
+    else:
+        cc = compile_closed_loop(cl)
     modes = _operating_modes(cc, op.x, op.u)
     A, B, C, D = compiled_jacobians(cc, op.x, op.u, modes)
     rows = [cc.signal_index(o) for o in outputs]
@@ -129,6 +297,11 @@ def closed_loop_linearization(
     freeze_adaptation: bool = True,
 ) -> LinearModel:
     """Reduced linear model of the closed loop at an operating point (SPEC 7.2).
+
+    The paper's designs and the plug-in designs whose blocks all have kernels are
+    linearized through the compiled loop (:func:`compiled_jacobians`, exact); a plug-in
+    design with a block without kernels through its interconnect
+    (:func:`fahv_analysis.linear.generic.generic_linearization`, finite differences).
 
     Parameters
     ----------
@@ -155,48 +328,21 @@ def closed_loop_linearization(
             "linearize a closed loop built with reference='external' "
             "(references are inputs, SPEC 7.2)"
         )
-    if cl.interface is not None:  # a plug-in design
-        from fahv_analysis.linear.generic import generic_linearization
+    vanishing = "vanishing dynamics (frozen in its band)"
+    if cl.interface is not None:  # a plug-in design: compiled if it can be
+        cc = plugin_compiled_loop(cl, tuple(breaks))
+        if cc is None:
+            from fahv_analysis.linear.generic import generic_linearization
 
-        return generic_linearization(
-            cl, op, breaks=breaks, outputs=outputs, freeze_adaptation=freeze_adaptation
-        )
-    cc = compile_closed_loop(cl, breaks)
-    u_full = np.concatenate(
-        [op.u, [op.trim.phi if b == "phi" else op.trim.delta_e for b in cc.breaks]]
-    )
-    modes = _operating_modes(compile_closed_loop(cl), op.x, op.u)
-    A, B, C, D = compiled_jacobians(cc, op.x, u_full, modes)
-    names = list(cc.state_names)
-    roles = [e.spec.roles for e in interconnect_states(cl.system)]
-    removed: dict[str, str] = {}
-    keep = []
-    for i, name in enumerate(names):
-        if freeze_adaptation and roles[i] & FROZEN_ROLES:
-            removed[name] = "adaptation frozen"
-        elif ROLE_REFERENCE in roles[i]:
-            removed[name] = "reference"
-        elif not np.any(A[i] != 0.0) and not np.any(B[i] != 0.0):
-            removed[name] = "vanishing dynamics (frozen in its band)"
-        else:
-            keep.append(i)
-    if breaks:
-        in_cols = list(range(len(op.u), len(op.u) + len(cc.breaks)))
-        in_names = tuple(f"{b}_in" for b in cc.breaks)
-        outputs = tuple(cc.breaks) if outputs is None else outputs
+            return generic_linearization(
+                cl, op, breaks=breaks, outputs=outputs, freeze_adaptation=freeze_adaptation
+            )
+        vanishing = "vanishing dynamics"
+        unbroken = plugin_compiled_loop(cl)
     else:
-        in_cols = list(range(len(op.u)))
-        in_names = tuple(cl.system.input_labels)
-        outputs = ("z_V", "S_gamma") if outputs is None else outputs
-    rows = [cc.signal_index(o) for o in outputs]
-    k = np.array(keep)
-    return LinearModel(
-        A[np.ix_(k, k)],
-        B[np.ix_(k, in_cols)],
-        C[np.ix_(rows, k)],
-        D[np.ix_(rows, in_cols)],
-        tuple(names[i] for i in keep),
-        in_names,
-        tuple(outputs),
-        removed,
-    )
+        cc = compile_closed_loop(cl, breaks)
+        unbroken = compile_closed_loop(cl)
+    u_full = np.concatenate([op.u, _break_values(op, cc.breaks)])
+    modes = _operating_modes(unbroken, op.x, op.u)
+    jac = compiled_jacobians(cc, op.x, u_full, modes)
+    return reduced_model(cl, jac, cc.signal_names, cc.breaks, outputs, freeze_adaptation, vanishing)

@@ -65,8 +65,9 @@ class DesignInterface:
     compiled : bool
         Whether the fast engine has the design's kernels (else the python-control
         engine runs it, and the result says so). Operating points and linearizations of
-        a plug-in design always come from its interconnect
-        (:mod:`fahv_analysis.linear.generic`).
+        a plug-in design come from its compiled loop when every block has kernels (exact
+        complex-step Jacobians, :mod:`fahv_analysis.linear.linearize`), else from its
+        interconnect (:mod:`fahv_analysis.linear.generic`, finite differences).
     notes : tuple of str
         What the design's construction recorded (grid points filled, and the like).
     """
