@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fahv_analysis.linear.reduction import plugin_compiled_loop, reduced_model
 from fahv_analysis.linear.types import LinearModel, OperatingPoint
 from fahv_analysis.model.cfm import STATE_NAMES
 from fahv_analysis.system.closed_loop import BlockInfo, ClosedLoop, connect_blocks
@@ -127,8 +128,6 @@ def _evaluators(cl: ClosedLoop):
     """``(rhs, out)``: the interconnect's ``dynamics`` and ``output`` at ``(x, u)``, through
     the compiled loop when the design's blocks all have kernels (the same numbers, bit for
     bit, without python-control's per-call overhead), else python-control's."""
-    from fahv_analysis.linear.linearize import plugin_compiled_loop
-
     cc = plugin_compiled_loop(cl)
     if cc is None:
         return (lambda x, u: cl.system.dynamics(0.0, x, u)), (
@@ -244,8 +243,6 @@ def generic_linearization(
     freeze_adaptation : bool
         Remove the design's frozen states.
     """
-    from fahv_analysis.linear.linearize import reduced_model
-
     iface = _iface(cl)
     order = tuple(b for b in iface.loop_inputs if b in breaks)
     sys = broken_system(cl, order)
