@@ -99,3 +99,24 @@ def test_a_design_without_kernels_falls_back_to_the_interconnect(nominal):
     # and the same design with kernels gives the same operating point, bit for bit
     cl_k, op_k = _point(PI_PD, nominal)
     assert np.array_equal(op.x, op_k.x) and np.array_equal(op.u, op_k.u)
+
+
+def test_near_a_saturation_corner_the_compiled_linearization_stays_linear():
+    # lqr-baseline at V = 8900 ft/s, h = 109 000 ft (a point of the 6 x 6 envelope grid):
+    # delta_e_c is 2.8e-3 rad inside its limit and moves 2.9e-3 rad per ft of h, so a
+    # central difference in h (step 1 ft) crosses the saturation corner; the complex step
+    # stays on the operating point's branch (the saturation linear, so the applied input
+    # equals the command and the back-calculation term of int z_h' vanishes to first order)
+    params = default_parameters()
+    trim = trim_level_flight(8900.0, 109000.0, 0.0, params)
+    cl = build_design("lqr-baseline", params, None, reference="external").closed_loop
+    op = closed_loop_operating_point(cl, trim)
+    assert op.ok, op.reason
+    cc = plugin_compiled_loop(cl)
+    _, sig = cc.evaluate(op.x, op.u)
+    margin = params.input_limits.delta_e.upper - cc.signal(sig, "delta_e_c")
+    assert 0.0 < margin < 5e-3
+    lin = closed_loop_linearization(cl, op)
+    i, j = lin.state_names.index("lqr_int_z_h"), lin.state_names.index("plant_h")
+    assert lin.A[i, j] == pytest.approx(1.0, abs=1e-12)  # int z_h' = h - h_d exactly
+    assert lin.A[lin.state_names.index("lqr_int_z_V"), j] == pytest.approx(0.0, abs=1e-12)
