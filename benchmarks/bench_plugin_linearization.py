@@ -13,10 +13,13 @@ that use it, which is exactly the code path of a design without kernels), "compi
 default. Timed: :func:`~fahv_analysis.linear.point_margins.point_margins` per point (best
 of 3, after a warm-up, at the nominal trim and at three grid trims), and
 :func:`~fahv_analysis.studies.envelope_margins.envelope_margins` on a grid (serial, in
-memory, best of 2). Also records the largest relative difference between the two paths'
-margin tables, per point (the same analysis; the difference is the finite-difference
-error, large where a central difference straddles a saturation corner: a command within
-one step of its limit, where the complex step stays on the operating point's branch).
+memory, best of 2); with ``--worst-case`` the disk-margin search
+:func:`~fahv_analysis.studies.montecarlo.worst_case.worst_case_margin` (4 samples and 4
+evaluations at p = 0.2, seed 7; time per evaluation). Also records the largest relative
+difference between the two paths' margin tables, per point (the same analysis; the
+difference is the finite-difference error, large where a central difference straddles a
+saturation corner: a command within one step of its limit, where the complex step stays
+on the operating point's branch).
 Writes ``benchmarks/results/plugin_linearization.json``.
 """
 
@@ -61,6 +64,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default="6x6")
     ap.add_argument("--design", default="lqr-baseline")
+    ap.add_argument("--worst-case", action="store_true", help="also time worst_case_margin")
     args = ap.parse_args()
     nV, nh = (int(s) for s in args.grid.split("x"))
     params = default_parameters()
@@ -92,6 +96,19 @@ def main() -> None:
                 best = min(best, time.perf_counter() - t0)
         envelope[path] = best
         tables[path] = _numbers(run.rows)
+    worst_case: dict[str, dict[str, float]] = {}
+    if args.worst_case:
+        from fahv_analysis.studies.montecarlo.worst_case import worst_case_margin
+
+        for path, ctx in paths.items():
+            with ctx():
+                t0 = time.perf_counter()
+                wc = worst_case_margin(0.2, 7, params, "paper", design=args.design, samples=4,
+                                       starts=1, max_evals=4)  # fmt: skip
+                wall = time.perf_counter() - t0
+            n = len(wc.evaluations)
+            worst_case[path] = {"wall_s": wall, "evaluations": n, "per_evaluation_s": wall / n,
+                                "worst_objective": wc.worst.objective}  # fmt: skip
     a, b = tables["compiled"], tables["generic"]
     common = [k for k in a if k in b and b[k] != 0.0]
     rel = {k: abs(a[k] - b[k]) / abs(b[k]) for k in common}
@@ -113,21 +130,25 @@ def main() -> None:
         "point_margins_ratio": {k: v["generic"] / v["compiled"] for k, v in per_point.items()},
         "envelope_margins_s": envelope,
         "envelope_margins_ratio": envelope["generic"] / envelope["compiled"],
+        "worst_case_margin": worst_case,
         "table_numbers_compared": len(common),
         "table_numbers_only_in_one": len(set(a) ^ set(b)),
         "table_max_relative_difference": worst_rel,
         "table_max_relative_difference_at": None if worst_key is None else list(worst_key),
         "table_max_relative_difference_by_point": {str(k): v for k, v in sorted(by_point.items())},
     }
-    path = record("plugin_linearization", out)
+    written = record("plugin_linearization", out)
     for label, v in per_point.items():
         print(f"point_margins {label}: generic {v['generic'] * 1e3:.0f} ms, compiled "
               f"{v['compiled'] * 1e3:.0f} ms ({v['generic'] / v['compiled']:.1f}x)")  # fmt: skip
     print(f"envelope_margins {nV}x{nh}: generic {envelope['generic']:.2f} s, compiled "
           f"{envelope['compiled']:.2f} s ({out['envelope_margins_ratio']:.1f}x)")  # fmt: skip
+    for which, v in worst_case.items():
+        print(f"worst_case_margin {which}: {v['per_evaluation_s']:.2f} s per evaluation "
+              f"({v['evaluations']} evaluations, worst {v['worst_objective']:.6g})")  # fmt: skip
     print(f"tables: {len(common)} numbers, max relative difference {worst_rel:.2e} "
           f"at {worst_key}; by point {out['table_max_relative_difference_by_point']}; "
-          f"wrote {path}")  # fmt: skip
+          f"wrote {written}")  # fmt: skip
 
 
 if __name__ == "__main__":
