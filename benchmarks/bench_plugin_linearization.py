@@ -20,7 +20,8 @@ difference between the two paths' margin tables, per point (the same analysis; t
 difference is the finite-difference error, large where a central difference straddles a
 saturation corner: a command within one step of its limit, where the complex step stays
 on the operating point's branch).
-Writes ``benchmarks/results/plugin_linearization.json``.
+With ``--paper`` also the paper's constrained design's envelope margins on the same grid
+(once, compiled), for scale. Writes ``benchmarks/results/plugin_linearization_<grid>.json``.
 """
 
 from __future__ import annotations
@@ -65,6 +66,8 @@ def main() -> None:
     ap.add_argument("--grid", default="6x6")
     ap.add_argument("--design", default="lqr-baseline")
     ap.add_argument("--worst-case", action="store_true", help="also time worst_case_margin")
+    ap.add_argument("--paper", action="store_true",
+                    help="also time the paper's constrained design")  # fmt: skip
     args = ap.parse_args()
     nV, nh = (int(s) for s in args.grid.split("x"))
     params = default_parameters()
@@ -96,6 +99,10 @@ def main() -> None:
                 best = min(best, time.perf_counter() - t0)
         envelope[path] = best
         tables[path] = _numbers(run.rows)
+    if args.paper:  # the paper's design on the same grid, for scale (compiled, as always)
+        t0 = time.perf_counter()
+        envelope_margins(params, "paper", "constrained", (nV, nh), progress=False)
+        envelope["paper constrained (compiled)"] = time.perf_counter() - t0
     worst_case: dict[str, dict[str, float]] = {}
     if args.worst_case:
         from fahv_analysis.studies.montecarlo.worst_case import worst_case_margin
@@ -130,6 +137,7 @@ def main() -> None:
         "point_margins_ratio": {k: v["generic"] / v["compiled"] for k, v in per_point.items()},
         "envelope_margins_s": envelope,
         "envelope_margins_ratio": envelope["generic"] / envelope["compiled"],
+        "envelope_margins_repeats": "generic, compiled: best of 2; paper: once",
         "worst_case_margin": worst_case,
         "table_numbers_compared": len(common),
         "table_numbers_only_in_one": len(set(a) ^ set(b)),
@@ -137,10 +145,13 @@ def main() -> None:
         "table_max_relative_difference_at": None if worst_key is None else list(worst_key),
         "table_max_relative_difference_by_point": {str(k): v for k, v in sorted(by_point.items())},
     }
-    written = record("plugin_linearization", out)
+    written = record(f"plugin_linearization_{nV}x{nh}", out)
     for label, v in per_point.items():
         print(f"point_margins {label}: generic {v['generic'] * 1e3:.0f} ms, compiled "
               f"{v['compiled'] * 1e3:.0f} ms ({v['generic'] / v['compiled']:.1f}x)")  # fmt: skip
+    if "paper constrained (compiled)" in envelope:
+        print(f"envelope_margins {nV}x{nh} paper constrained: "
+              f"{envelope['paper constrained (compiled)']:.2f} s")  # fmt: skip
     print(f"envelope_margins {nV}x{nh}: generic {envelope['generic']:.2f} s, compiled "
           f"{envelope['compiled']:.2f} s ({out['envelope_margins_ratio']:.1f}x)")  # fmt: skip
     for which, v in worst_case.items():
