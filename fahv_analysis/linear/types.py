@@ -1,6 +1,7 @@
 """The result types of the linear analyses: a closed-loop operating point and a linear
-state-space model (shared by the compiled linearization of the paper's designs and the
-interconnect linearization of plug-in designs, :mod:`fahv_analysis.linear.generic`)."""
+state-space model (shared by the compiled linearization, :mod:`fahv_analysis.linear.linearize`,
+and the interconnect linearization of plug-in designs without kernels,
+:mod:`fahv_analysis.linear.generic`)."""
 
 from __future__ import annotations
 
