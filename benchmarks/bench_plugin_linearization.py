@@ -90,6 +90,7 @@ def main() -> None:
                 status[label][path] = pm.status
     envelope: dict[str, float] = {}
     tables = {}
+    statuses: dict[str, dict] = {}
     for path, ctx in paths.items():
         best = math.inf
         with ctx():
@@ -99,6 +100,7 @@ def main() -> None:
                 best = min(best, time.perf_counter() - t0)
         envelope[path] = best
         tables[path] = _numbers(run.rows)
+        statuses[path] = {(r["point"], r["loop"]): r["status"] for r in run.rows}
     if args.paper:  # the paper's design on the same grid, for scale (compiled, as always)
         t0 = time.perf_counter()
         envelope_margins(params, "paper", "constrained", (nV, nh), progress=False)
@@ -124,6 +126,10 @@ def main() -> None:
         by_point[point] = max(by_point.get(point, 0.0), r)
     worst_key = max(rel, key=rel.get, default=None)
     worst_rel = 0.0 if worst_key is None else rel[worst_key]
+    status_differs = sorted(
+        {k[0]: (statuses["generic"][k], s) for k, s in statuses["compiled"].items()
+         if statuses["generic"].get(k) != s}.items()
+    )  # fmt: skip
     out = {
         "design": args.design,
         "grid": [nV, nh],
@@ -143,6 +149,9 @@ def main() -> None:
         "table_numbers_only_in_one": len(set(a) ^ set(b)),
         "table_max_relative_difference": worst_rel,
         "table_max_relative_difference_at": None if worst_key is None else list(worst_key),
+        "status_differs": {
+            str(k): {"generic": g, "compiled": c} for k, (g, c) in status_differs
+        },  # fmt: skip
         "table_max_relative_difference_by_point": {str(k): v for k, v in sorted(by_point.items())},
     }
     written = record(f"plugin_linearization_{nV}x{nh}", out)
@@ -157,6 +166,7 @@ def main() -> None:
     for which, v in worst_case.items():
         print(f"worst_case_margin {which}: {v['per_evaluation_s']:.2f} s per evaluation "
               f"({v['evaluations']} evaluations, worst {v['worst_objective']:.6g})")  # fmt: skip
+    print(f"status differs at points {status_differs}")
     print(f"tables: {len(common)} numbers, max relative difference {worst_rel:.2e} "
           f"at {worst_key}; by point {out['table_max_relative_difference_by_point']}; "
           f"wrote {written}")  # fmt: skip
