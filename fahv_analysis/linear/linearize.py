@@ -16,6 +16,13 @@ For margins and certificates the model is reduced as SPEC 7.2 prescribes:
 - states whose linearized dynamics vanish identically (zero row in ``A`` and ``B``: the
   printed sigma frozen in its band) are removed.
 
+A plug-in design (``cl.interface`` given) is linearized the same way when every block of
+its loop has kernels (:func:`plugin_compiled_loop`); it declares its frozen and vanishing
+states and its plant block (where the loops break) in its
+:class:`~fahv_analysis.system.interface.DesignInterface` instead of state roles
+(:func:`declared_removals`). A plug-in design with a block without kernels falls back to
+the finite-difference linearization of its interconnect (:mod:`fahv_analysis.linear.generic`).
+
 What was removed, and why, is recorded in :attr:`LinearModel.removed`. The poles of the
 full-state linearization (adaptation included) are available from :func:`full_linearization`.
 """
@@ -25,19 +32,27 @@ from __future__ import annotations
 import numpy as np
 
 from fahv_analysis.linear.operating_point import OperatingPoint
-from fahv_analysis.linear.types import LinearModel
-from fahv_analysis.system.block import (
-    ROLE_ADAPTIVE,
-    ROLE_REFERENCE,
-    ROLE_ROBUST,
-    interconnect_states,
+from fahv_analysis.linear.reduction import (
+    FROZEN_ROLES,
+    declared_removals,
+    plugin_compiled_loop,
+    reduced_model,
 )
+from fahv_analysis.linear.types import LinearModel
 from fahv_analysis.system.closed_loop import ClosedLoop
 from fahv_analysis.system.compiled import CompiledLoop, compile_closed_loop
 
 COMPLEX_STEP = 1e-30
-#: roles of the states held constant when the adaptation is frozen
-FROZEN_ROLES = frozenset({ROLE_ADAPTIVE, ROLE_ROBUST})
+__all__ = [
+    "COMPLEX_STEP",
+    "FROZEN_ROLES",
+    "closed_loop_linearization",
+    "compiled_jacobians",
+    "declared_removals",
+    "full_linearization",
+    "plugin_compiled_loop",
+    "reduced_model",
+]
 
 
 def compiled_jacobians(
@@ -91,6 +106,11 @@ def _operating_modes(cc: CompiledLoop, x: np.ndarray, u: np.ndarray) -> np.ndarr
     return cc.modes_at(x, u)
 
 
+def _break_values(op: OperatingPoint, breaks: tuple[str, ...]) -> list[float]:
+    """The trim values of the broken plant inputs (the break inputs at the point)."""
+    return [op.trim.phi if b == "phi" else op.trim.delta_e for b in breaks]
+
+
 def full_linearization(
     cl: ClosedLoop,
     op: OperatingPoint,
@@ -107,11 +127,14 @@ def full_linearization(
     outputs : tuple of str
         Signal names to output.
     """
-    if cl.interface is not None:
-        from fahv_analysis.linear.generic import generic_full_linearization
+    if cl.interface is not None:  # a plug-in design: compiled if it can be
+        cc = plugin_compiled_loop(cl)
+        if cc is None:
+            from fahv_analysis.linear.generic import generic_full_linearization
 
-        return generic_full_linearization(cl, op, outputs)
-    cc = compile_closed_loop(cl)
+            return generic_full_linearization(cl, op, outputs)
+    else:
+        cc = compile_closed_loop(cl)
     modes = _operating_modes(cc, op.x, op.u)
     A, B, C, D = compiled_jacobians(cc, op.x, op.u, modes)
     rows = [cc.signal_index(o) for o in outputs]
@@ -129,6 +152,11 @@ def closed_loop_linearization(
     freeze_adaptation: bool = True,
 ) -> LinearModel:
     """Reduced linear model of the closed loop at an operating point (SPEC 7.2).
+
+    The paper's designs and the plug-in designs whose blocks all have kernels are
+    linearized through the compiled loop (:func:`compiled_jacobians`, exact); a plug-in
+    design with a block without kernels through its interconnect
+    (:func:`fahv_analysis.linear.generic.generic_linearization`, finite differences).
 
     Parameters
     ----------
@@ -155,48 +183,21 @@ def closed_loop_linearization(
             "linearize a closed loop built with reference='external' "
             "(references are inputs, SPEC 7.2)"
         )
-    if cl.interface is not None:  # a plug-in design
-        from fahv_analysis.linear.generic import generic_linearization
+    vanishing = "vanishing dynamics (frozen in its band)"
+    if cl.interface is not None:  # a plug-in design: compiled if it can be
+        cc = plugin_compiled_loop(cl, tuple(breaks))
+        if cc is None:
+            from fahv_analysis.linear.generic import generic_linearization
 
-        return generic_linearization(
-            cl, op, breaks=breaks, outputs=outputs, freeze_adaptation=freeze_adaptation
-        )
-    cc = compile_closed_loop(cl, breaks)
-    u_full = np.concatenate(
-        [op.u, [op.trim.phi if b == "phi" else op.trim.delta_e for b in cc.breaks]]
-    )
-    modes = _operating_modes(compile_closed_loop(cl), op.x, op.u)
-    A, B, C, D = compiled_jacobians(cc, op.x, u_full, modes)
-    names = list(cc.state_names)
-    roles = [e.spec.roles for e in interconnect_states(cl.system)]
-    removed: dict[str, str] = {}
-    keep = []
-    for i, name in enumerate(names):
-        if freeze_adaptation and roles[i] & FROZEN_ROLES:
-            removed[name] = "adaptation frozen"
-        elif ROLE_REFERENCE in roles[i]:
-            removed[name] = "reference"
-        elif not np.any(A[i] != 0.0) and not np.any(B[i] != 0.0):
-            removed[name] = "vanishing dynamics (frozen in its band)"
-        else:
-            keep.append(i)
-    if breaks:
-        in_cols = list(range(len(op.u), len(op.u) + len(cc.breaks)))
-        in_names = tuple(f"{b}_in" for b in cc.breaks)
-        outputs = tuple(cc.breaks) if outputs is None else outputs
+            return generic_linearization(
+                cl, op, breaks=breaks, outputs=outputs, freeze_adaptation=freeze_adaptation
+            )
+        vanishing = "vanishing dynamics"
+        unbroken = plugin_compiled_loop(cl)
     else:
-        in_cols = list(range(len(op.u)))
-        in_names = tuple(cl.system.input_labels)
-        outputs = ("z_V", "S_gamma") if outputs is None else outputs
-    rows = [cc.signal_index(o) for o in outputs]
-    k = np.array(keep)
-    return LinearModel(
-        A[np.ix_(k, k)],
-        B[np.ix_(k, in_cols)],
-        C[np.ix_(rows, k)],
-        D[np.ix_(rows, in_cols)],
-        tuple(names[i] for i in keep),
-        in_names,
-        tuple(outputs),
-        removed,
-    )
+        cc = compile_closed_loop(cl, breaks)
+        unbroken = compile_closed_loop(cl)
+    u_full = np.concatenate([op.u, _break_values(op, cc.breaks)])
+    modes = _operating_modes(unbroken, op.x, op.u)
+    jac = compiled_jacobians(cc, op.x, u_full, modes)
+    return reduced_model(cl, jac, cc.signal_names, cc.breaks, outputs, freeze_adaptation, vanishing)
