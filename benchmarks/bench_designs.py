@@ -23,16 +23,18 @@ verdicts, wall time per study) goes to ``benchmarks/results/designs_compared.jso
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 import time
 
-from _timing import peak_rss_mb, record
+from _timing import RESULTS, machine, peak_rss_mb, record
 
 from fahv_analysis.io import to_jsonable
 from fahv_analysis.params import default_parameters
 from fahv_analysis.studies.design_comparison import (
     ComparisonSettings,
     compare_designs,
+    comparison_verdicts,
     default_designs,
 )
 
@@ -42,6 +44,13 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="full settings (module docstring)")
     ap.add_argument("--designs", default="", help="comma-separated labels (default: all)")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument(
+        "--keep",
+        action="store_true",
+        help="with --full: keep the designs of the existing designs_compared.json that are "
+        "not run now (each entry records the commit and date of its run) and write the "
+        "verdicts again from all of them",
+    )
     args = ap.parse_args()
     if args.full:
         settings = ComparisonSettings(horizon=None, margins_grid=(20, 20), mc_runs=1000,
@@ -69,7 +78,24 @@ def main() -> None:
         "verdicts": doc["verdicts"],
     }
     if args.full:
+        stamp = machine()
         out["designs"] = to_jsonable(doc["designs"])
+        out["runs"] = {k: {"git": stamp["git"], "date": stamp["date"]} for k in out["designs"]}
+        previous = RESULTS / "designs_compared.json"
+        if args.keep and previous.is_file():
+            old = json.loads(previous.read_text())
+            if old.get("settings") != to_jsonable(out["settings"]):
+                raise SystemExit("--keep: the existing file was made with other settings")
+            old_runs = old.get("runs") or {
+                k: {"git": old["machine"]["git"], "date": old["machine"]["date"]}
+                for k in old["designs"]
+            }
+            for k, rec in old["designs"].items():
+                if k not in out["designs"]:
+                    out["designs"][k] = rec
+                    out["per_design"][k] = old["per_design"][k]
+                    out["runs"][k] = old_runs[k]
+            out["verdicts"] = comparison_verdicts({"designs": out["designs"]})
     path = record("designs_compared" if args.full else "designs", out)
     for name, times in out["per_design"].items():
         print(name, ", ".join(f"{k} {v:.1f} s" for k, v in times.items()))

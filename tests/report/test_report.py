@@ -132,7 +132,7 @@ def test_claims_table_has_one_row_per_claim(quick_report):
     assert claims == sorted(c for c, _, _ in CLAIMS)
     # one row per claim and column: the two gain sets, then every compared design beyond
     # the paper's (the LQR baseline, constrained-ff), run through the same scenarios
-    columns = [r.split(",")[3] for r in csv_rows(run / "tables" / "claims.csv")]
+    columns = [r[3] for r in csv_rows(run / "tables" / "claims.csv")]
     assert {"lqr-baseline", "constrained-ff"} <= set(columns)
     assert len(rows) == (2 + len(set(columns) - {"paper", "retuned"})) * len(CLAIMS)
 
@@ -184,8 +184,11 @@ def test_second_run_reuses_the_cache(quick_report):
     assert man["wall_time_s"] < 30.0
     html = (second / "index.html").read_text()
     first = (quick_report.run / "index.html").read_text()
-    assert "<img " not in html
-    assert html.count("<svg") >= first.count('<img src="figures/') > 20
+    # no figure read from a file; each is inlined (SVG, or the PNG as a data URI when
+    # PNG is the only format written, the default)
+    assert '<img src="figures/' not in html
+    inlined = html.count("<svg") + html.count('<img src="data:image/png;base64,')
+    assert inlined >= first.count('<img src="figures/') > 20
 
 
 def test_phi_loop_headline_states_what_the_delay_margin_means():
