@@ -109,6 +109,10 @@ def _tracking(entry: ComparedDesign, params: ParameterSet, st: ComparisonSetting
             # a departed run's maxima describe the divergence: its values up to departure
             "max_abs_z_V": m["max_abs_z_V"] if m["status"] == "ok" else before.get("max_abs_z_V"),
             "max_abs_z_h": m["max_abs_z_h"] if m["status"] == "ok" else before.get("max_abs_z_h"),
+            # a reference governor moves V_d away from the scenario's reference V_r: the
+            # speed error against V_r (None without a governor, where V_d is V_r; a
+            # departed run's value is up to the engine's stop, not ranked)
+            "max_abs_V_minus_V_r": m.get("max_abs_V_minus_V_r"),
             "phi_saturation_s": m["saturation"]["phi"]["total_time_s"],
             "delta_e_saturation_s": m["saturation"]["delta_e"]["total_time_s"],
             "engine": m["engine"],
@@ -270,11 +274,23 @@ def _get(rec, *path):
     return v
 
 
+def _speed_error(rec: dict | None) -> Any:
+    """The speed error against the scenario's reference: ``max_abs_V_minus_V_r`` of a
+    design with a reference governor, else ``max_abs_z_V`` (its V_d is the reference)."""
+    if not isinstance(rec, dict):
+        return None
+    v = rec.get("max_abs_V_minus_V_r")
+    return rec.get("max_abs_z_V") if v is None else v
+
+
 for _c in CASES:
     _q(f"survived_{_c}", f"survives scenario 1, case {_c}", "", "high",
        lambda r, c=_c: _get(r, "tracking", c, "survived"))  # fmt: skip
     _q(f"max_abs_z_V_{_c}", f"max |z_V|, case {_c}", "ft/s", "low",
        lambda r, c=_c: _num(_get(r, "tracking", c, "max_abs_z_V")))  # fmt: skip
+    _q(f"max_abs_V_minus_V_r_{_c}",
+       f"max |V - V_r| against the scenario's reference (|z_V| without a governor), case {_c}",
+       "ft/s", "low", lambda r, c=_c: _num(_speed_error(_get(r, "tracking", c))))  # fmt: skip
     _q(f"max_abs_z_h_{_c}", f"max |z_h|, case {_c}", "ft", "low",
        lambda r, c=_c: _num(_get(r, "tracking", c, "max_abs_z_h")))  # fmt: skip
     _q(f"phi_saturation_{_c}", f"phi saturated, case {_c}", "s", "low",

@@ -73,3 +73,20 @@ def test_every_study_of_the_comparison_runs_for_a_design(tmp_path):
         assert rec["wall_time_s"][study] >= 0.0
     assert rec["montecarlo"]["runs"] == 1
     assert (tmp_path / "comparison.json").is_file()
+
+
+def test_speed_error_is_against_the_scenario_reference_for_a_governed_design():
+    """A reference governor's V_d lags the scenario's reference V_r: its small |z_V| is
+    not a tracking error, so the speed-error quantity takes |V - V_r| for it (and |z_V|,
+    which is V - V_r there, for a design without a governor)."""
+    from fahv_analysis.studies.design_comparison import quantity_values
+
+    governed = _rec(True, 0.7, 1.0)
+    governed["tracking"]["I"]["max_abs_V_minus_V_r"] = 1237.0
+    plain = _rec(True, 9.0, 1.0)
+    plain["tracking"]["I"]["max_abs_V_minus_V_r"] = None
+    doc = {"designs": {"ff": governed, "paper": plain}}
+    assert quantity_values(doc, "max_abs_V_minus_V_r_I") == {"ff": 1237.0, "paper": 9.0}
+    assert quantity_values(doc, "max_abs_z_V_I") == {"ff": 0.7, "paper": 9.0}
+    v = comparison_verdicts(doc)["max_abs_V_minus_V_r_I"]
+    assert "best paper (9 ft/s)" in v and "worst ff (1237 ft/s)" in v
