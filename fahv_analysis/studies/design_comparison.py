@@ -283,6 +283,14 @@ def _speed_error(rec: dict | None) -> Any:
     return rec.get("max_abs_z_V") if v is None else v
 
 
+def _unstable_points(rec: dict) -> int | None:
+    """Trimmable grid points whose closed loop is unstable (None: margins not computed)."""
+    counts = _get(rec, "margins", "status_counts")
+    if not isinstance(counts, dict):
+        return None
+    return int(counts.get("unstable", 0))
+
+
 for _c in CASES:
     _q(f"survived_{_c}", f"survives scenario 1, case {_c}", "", "high",
        lambda r, c=_c: _get(r, "tracking", c, "survived"))  # fmt: skip
@@ -295,6 +303,9 @@ for _c in CASES:
        lambda r, c=_c: _num(_get(r, "tracking", c, "max_abs_z_h")))  # fmt: skip
     _q(f"phi_saturation_{_c}", f"phi saturated, case {_c}", "s", "low",
        lambda r, c=_c: _num(_get(r, "tracking", c, "phi_saturation_s")))  # fmt: skip
+_q("unstable_points", "trimmable envelope points where the closed loop is unstable "
+   "(the margin minima are over the stable ones)", "", "low",
+   lambda r: _unstable_points(r))  # fmt: skip
 for _l in LOOPS:
     _q(f"disk_alpha_{_l}", f"envelope-minimum disk margin alpha, loop {_l}", "", "high",
        lambda r, lp=_l: _num(_get(r, "margins", "loops", lp, "disk_alpha")))  # fmt: skip

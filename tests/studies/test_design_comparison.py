@@ -90,3 +90,17 @@ def test_speed_error_is_against_the_scenario_reference_for_a_governed_design():
     assert quantity_values(doc, "max_abs_z_V_I") == {"ff": 0.7, "paper": 9.0}
     v = comparison_verdicts(doc)["max_abs_V_minus_V_r_I"]
     assert "best paper (9 ft/s)" in v and "worst ff (1237 ft/s)" in v
+
+
+def test_unstable_envelope_points_are_a_quantity():
+    """The envelope-minimum margins are over the stable points; how many trimmable points
+    are unstable is compared too, so a design unstable somewhere is not hidden by them."""
+    from fahv_analysis.studies.design_comparison import quantity_values
+
+    a, b, c = _rec(True, 1.0, 1.0), _rec(True, 1.0, 1.0), _rec(True, 1.0, 1.0)
+    a["margins"]["status_counts"] = {"ok": 98, "unstable": 20, "not trimmable": 282}
+    b["margins"]["status_counts"] = {"ok": 118, "not trimmable": 282}
+    doc = {"designs": {"a": a, "b": b, "c": c}}
+    assert quantity_values(doc, "unstable_points") == {"a": 20, "b": 0, "c": None}
+    v = comparison_verdicts(doc)["unstable_points"]
+    assert "best b (0)" in v and "worst a (20)" in v and "not computed for c" in v
