@@ -4,4 +4,5 @@ import sys
 
 from fahv_analysis.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not on import (e.g. by the API docs' autosummary)
+    sys.exit(main())

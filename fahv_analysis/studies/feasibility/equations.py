@@ -1,7 +1,7 @@
-"""The trim along the reference and its deficit, pointwise (:mod:`fahv_analysis.studies.
-feasibility`): the admissible box, the scaled CFM balance equations, the batched Newton
-solver, the ends of the balance family, the SLSQP check of the best end and the angle of
-attack the elevator can hold."""
+"""The trim along the reference and its deficit, pointwise (part of
+:mod:`fahv_analysis.studies.feasibility`): the admissible box, the scaled CFM balance
+equations, the batched Newton solver, the ends of the balance family, the SLSQP check of
+the best end and the angle of attack the elevator can hold."""
 
 from __future__ import annotations
 
