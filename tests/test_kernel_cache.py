@@ -12,9 +12,19 @@ from numba.core import config
 from fahv_analysis import kernel as k
 
 
-def test_a_checkout_keeps_numbas_locators():
-    # the tests run from the checkout (editable install): __pycache__ beside the sources
-    assert not k.is_installed() and not k.USE_INSTALLED_LOCATOR
+def test_the_locator_follows_where_the_package_lives():
+    """A checkout (editable install) keeps numba's locators (``__pycache__`` beside the
+    sources: the installed-package locator declines every function); a wheel install in
+    site-packages (CI) has put the installed-package locator first at import."""
+    from numba.core import caching
+
+    installed = k.is_installed()
+    assert k.USE_INSTALLED_LOCATOR == installed
+    if installed:
+        impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+        if impl is None or not hasattr(impl, "_locator_classes"):
+            pytest.skip("this numba's cache internals differ: its own locators are used")
+        assert impl._locator_classes[0].__name__ == "InstalledPackageLocator"
 
 
 def test_installed_locator_caches_under_the_user_cache(tmp_path, monkeypatch):

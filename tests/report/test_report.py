@@ -102,7 +102,10 @@ def test_quick_report_structure(quick_report):
     # every figure once, as PNG (the default formats; --paper adds SVG and PDF)
     pngs = sorted(f.stem for f in (run / "figures").glob("*.png"))
     assert len(pngs) > 20
-    assert not list((run / "figures").glob("*.svg")) and not list((run / "figures").glob("*.pdf"))
+    # (the interconnect diagram is Graphviz's own vector drawing, SVG for the page and PDF
+    # for papers, where Graphviz is installed)
+    for ext in ("svg", "pdf"):
+        assert {f.stem for f in (run / "figures").glob(f"*.{ext}")} <= {"interconnect"}, ext
     # by default the page shows the figure files beside it (opens fast): no inline SVG
     imgs = re.findall(r'<img src="([^"]+)"', html)
     assert len(imgs) > 20 and all(src.startswith("figures/") for src in imgs)
