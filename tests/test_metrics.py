@@ -45,3 +45,21 @@ def test_plain_form_round_trips_through_json(metrics):
     changed = dict(plain, max_abs_z_V=plain["max_abs_z_V"] + 1.0)
     assert ScenarioMetrics.from_dict(changed) != metrics
     assert list(metrics) == list(plain)  # same keys in the same order as before
+
+
+def test_speed_error_against_V_r_only_where_a_governor_makes_V_r():
+    """The compiled engines log every known signal (absent ones as zeros): a loop without
+    a reference governor has no V_r, so the metric is None there, not max |V - 0|; with
+    one (constrained-ff) it is the speed error against the scenario's reference."""
+    import numpy as np
+
+    from fahv_analysis.simulation.scenarios import RunSpec, run_scenario
+
+    for engine in ("adaptive", "fixed-step"):
+        run = run_scenario(RunSpec(1, "II", design="constrained", engine=engine, horizon=0.5))
+        assert run.metrics["max_abs_V_minus_V_r"] is None, engine
+    run = run_scenario(RunSpec(1, "II", design="constrained-ff", horizon=0.5))
+    res = run.result
+    expected = float(np.max(np.abs(res.plant("V") - res.signal("V_r"))))
+    assert run.metrics["max_abs_V_minus_V_r"] == expected
+    assert 0.0 < expected < 10.0  # a tracking error, not a speed

@@ -648,7 +648,12 @@ def scenario_metrics(
         V_gain_ftps=float(res.plant("V")[-1] - v0),
         h_gain_ft=float(res.plant("h")[-1] - h0),
         wall_time_s=wall_time_s,
+        # only where a block of this loop produces V_r (a reference governor stands
+        # between it and V_d): the compiled engines log every known signal, absent ones
+        # as zeros, so the name in the result alone would give |V| here
         max_abs_V_minus_V_r=(
-            peak(res.plant("V") - res.signal("V_r")) if "V_r" in res.signal_names else None
+            peak(res.plant("V") - res.signal("V_r"))
+            if "V_r" in res.signal_names and "V_r" in _block_signals(cl)
+            else None
         ),
     )
